@@ -1,0 +1,160 @@
+"""Robot configuration files (robots/<name>.yaml) as typed objects."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Optional
+
+from .messages import Side
+from .yamlsource import ConfigError, bind, load_yaml
+
+logger = logging.getLogger(__name__)
+
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+ROBOTS_DIR = PACKAGE_ROOT / "robots"
+DEFAULT_ROBOT = "field"
+
+
+@dataclass(frozen=True)
+class Geometry:
+    wheel_separation_m: float
+    wheel_radius_m: float
+    gear_ratio: float  # motor revolutions per wheel revolution
+
+    def validate(self):
+        for key in ("wheel_separation_m", "wheel_radius_m", "gear_ratio"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    node_id: int
+    motor_direction: Literal[1, -1] = 1  # -1 when positive rpm drives the robot backwards
+
+    def validate(self):
+        if not 1 <= self.node_id <= 127:
+            return "node_id", "must be 1..127"
+        return None
+
+
+@dataclass(frozen=True)
+class CanConfig:
+    spec: str  # python-can interface spec, or "sim"
+    master_node_id: int
+    left: NodeConfig
+    right: NodeConfig
+    eds: str = "gen4.eds"  # relative to the robot file
+    pdo_mapping: Literal["write", "read"] = "write"  # "read": the controller's mapping is locked
+    command_rate_hz: float = 20.0
+    node_heartbeat_ms: int = 100  # written to each controller's 0x1017
+    master_heartbeat_ms: int = 100  # our producer, watched by the controllers' 0x1016
+    controller_consumer_ms: int = 300  # what the controllers allow between our heartbeats
+    heartbeat_consumer_ms: int = 250  # what we allow between a controller's heartbeats
+    feedback_timeout_ms: int = 250
+    bootup_timeout_s: float = 3.0
+    sdo_timeout_s: float = 0.5
+
+    def validate(self):
+        if not 1 <= self.master_node_id <= 127:
+            return "master_node_id", "must be 1..127"
+        if self.left.node_id == self.right.node_id:
+            return "right", "left and right need different node ids"
+        if self.master_node_id in (self.left.node_id, self.right.node_id):
+            return "master_node_id", "clashes with a controller's node id"
+        if not 1.0 <= self.command_rate_hz <= 50.0:
+            return "command_rate_hz", "must be within 1..50 Hz"
+        if self.heartbeat_consumer_ms <= self.node_heartbeat_ms:
+            return "heartbeat_consumer_ms", "must exceed node_heartbeat_ms"
+        if self.controller_consumer_ms <= self.master_heartbeat_ms:
+            return "controller_consumer_ms", "must exceed master_heartbeat_ms"
+        return None
+
+    def node(self, side: Side) -> NodeConfig:
+        return self.left if side is Side.LEFT else self.right
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_speed_mps: float
+    max_accel_mps2: float
+    max_yaw_rate_rps: float
+    max_yaw_accel_rps2: float
+    motor_current_a: float
+
+    def validate(self):
+        for key, value in vars(self).items():
+            if value <= 0:
+                return key, "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
+class ChamberConfig:
+    node: Side
+    output: int  # sub-index of 0x6C11 (1 is the line contactor and is refused)
+    travel_s: float = 4.0  # lowering or raising time of the timed model
+    timeout_s: float = 10.0
+
+    def validate(self):
+        if self.output == 1:
+            return "output", "output 1 drives the line contactor; use 2 or 3"
+        if self.output not in (2, 3):
+            return "output", "must be 2 or 3"
+        return None
+
+
+@dataclass(frozen=True)
+class SimMotorConfig:
+    """Parameters of the simulated drive train (used only when simulating)."""
+
+    vehicle_mass_kg: float = 400.0
+    torque_constant_nm_per_a: float = 0.08
+    speed_kp: float = 0.6  # A per rpm of error
+    speed_ki: float = 3.0  # A per rpm·s
+    rolling_resistance_n: float = 60.0
+    battery_voltage_v: float = 48.0
+    battery_resistance_ohm: float = 0.02
+    thermal_resistance_k_per_w: float = 0.05
+    thermal_time_constant_s: float = 300.0
+    ambient_temperature_c: float = 20.0
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    name: str
+    geometry: Geometry
+    can: CanConfig
+    limits: Limits
+    chamber: ChamberConfig
+    sim: SimMotorConfig = field(default_factory=SimMotorConfig)
+    source: Optional[str] = None  # set by load_robot, not read from the file
+
+    @property
+    def eds_path(self) -> Path:
+        base = Path(self.source).parent if self.source else ROBOTS_DIR
+        return (base / self.can.eds).resolve()
+
+
+def robot_path(name_or_path: str | None) -> Path:
+    """A robot given by name (robots/<name>.yaml) or by path."""
+    name_or_path = name_or_path or DEFAULT_ROBOT
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml") or candidate.exists():
+        return candidate
+    return ROBOTS_DIR / f"{name_or_path}.yaml"
+
+
+def load_robot(name_or_path: str | None = None) -> RobotConfig:
+    path = robot_path(name_or_path)
+    data = load_yaml(path)
+    if isinstance(data, dict) and "source" in data:
+        raise ConfigError(path, data.line_of("source"), "source", "unknown key")
+    robot = bind(RobotConfig, data, path)
+    robot = RobotConfig(**{**vars(robot), "source": str(path)})
+    if not robot.eds_path.exists():
+        raise ConfigError(path, data.line_of("can"), "can.eds", f"no such file: {robot.eds_path}")
+    logger.debug("robot %s from %s", robot.name, path)
+    return robot

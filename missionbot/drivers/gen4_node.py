@@ -1,0 +1,214 @@
+"""One Gen4 (or any CiA 402 velocity-mode controller) as the master drives it.
+
+Configuration over SDO (heartbeats, mode, RPDO timeout, PDO mapping written or read back),
+feedback decoded from TPDOs into typed readings, a per-node watchdog on the loop clock, and the
+RPDO1 command frame built each tick."""
+from __future__ import annotations
+
+import logging
+import threading
+
+import canopen
+
+from .. import gen4_objects as g4
+from ..config import CanConfig, Geometry, NodeConfig
+from ..fsm import cia402, nmt
+from ..kinematics import motor_rpm_to_wheel_speed
+from ..messages import EmcyReport, Fault, FaultKind, PowerReading, Side, WheelFeedback
+from .emcy import decode_emcy
+
+logger = logging.getLogger(__name__)
+
+FEEDBACK_PERIOD_MS = 25  # TPDO1, 40 Hz
+POWER_PERIOD_MS = 100  # TPDO2 and TPDO3, 10 Hz
+_POWER_SCALE = {
+    (g4.MOTOR_CURRENTS, g4.IQ_SUB): g4.CURRENT_SCALE, (g4.MOTOR_CURRENTS, g4.ID_SUB): g4.CURRENT_SCALE,
+    (g4.BATTERY, g4.BATTERY_CURRENT_SUB): g4.CURRENT_SCALE, (g4.BATTERY, g4.CAPACITOR_VOLTAGE_SUB): g4.VOLTAGE_SCALE,
+    (g4.BATTERY, g4.HEATSINK_SUB): 1.0, (g4.BATTERY, g4.BATTERY_VOLTAGE_SUB): g4.VOLTAGE_SCALE,
+}
+
+
+class BringUpError(RuntimeError):
+    pass
+
+
+class DriveNode:
+    def __init__(self, network: canopen.Network, side: Side, node_cfg: NodeConfig, can_cfg: CanConfig,
+                 eds_path: str, geometry: Geometry):
+        self.side = side
+        self.name = side.value
+        self.cfg = node_cfg
+        self.can_cfg = can_cfg
+        self.geometry = geometry
+        self.node = canopen.RemoteNode(node_cfg.node_id, eds_path)
+        self.node.sdo.RESPONSE_TIMEOUT = can_cfg.sdo_timeout_s
+        network.add_node(self.node)
+        self.sdo_lock = threading.Lock()  # canopen's SDO client is not thread-safe
+        self.nmt = nmt.NodeNmtState(self.name)
+        self.power = cia402.PowerStateMachine(self.name)
+        self.now = 0.0
+        self.last_heartbeat: float | None = None
+        self.last_feedback: float | None = None
+        self.feedback: WheelFeedback | None = None
+        self.power_reading: PowerReading | None = None
+        self.emcys: list[EmcyReport] = []
+        self.active_emcy: EmcyReport | None = None
+        self.faults: list[Fault] = []  # new faults, drained by the drive each tick
+        self._raised: set[FaultKind] = set()
+        self.booted = threading.Event()
+        self.watching = False
+        network.subscribe(0x700 + node_cfg.node_id, self._on_heartbeat)
+        self.node.emcy.add_callback(self._on_emcy)
+        self._power_values: dict = {}
+
+    # -- receive callbacks (run while the drive pumps the bus, so self.now is the loop time) --
+    def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if not data:
+            return
+        self.last_heartbeat = self.now
+        if data[0] == 0x00:
+            self.booted.set()
+            if self.watching:
+                self._fault(FaultKind.NMT_STATE, "controller rebooted (boot-up seen while running)")
+        if self.nmt.heard(data[0]) and self.watching and self.nmt.state != nmt.OPERATIONAL:
+            self._fault(FaultKind.NMT_STATE, f"NMT state {self.nmt.state}")
+
+    def _on_emcy(self, error) -> None:
+        report = decode_emcy(self.cfg.node_id, error, self.now)
+        self.emcys.append(report)
+        del self.emcys[:-50]
+        if report.is_reset:
+            self.active_emcy = None
+            self._raised.discard(FaultKind.EMCY)
+            return
+        self.active_emcy = report
+        self._raised.discard(FaultKind.EMCY)  # every EMCY is news
+        self._fault(FaultKind.EMCY, report.text)
+
+    def _on_tpdo(self, pdo_map) -> None:
+        values = {(var.index, var.subindex): var.raw for var in pdo_map}
+        if (g4.VELOCITY_ACTUAL, 0) in values or (g4.STATUSWORD, 0) in values:
+            statusword = values.get((g4.STATUSWORD, 0), self.feedback.statusword if self.feedback else 0)
+            rpm = float(values.get((g4.VELOCITY_ACTUAL, 0), self.feedback.motor_rpm if self.feedback else 0.0))
+            self.feedback = WheelFeedback(
+                self.side, self.now, rpm,
+                motor_rpm_to_wheel_speed(rpm, self.geometry, self.cfg.motor_direction), statusword)
+            self.last_feedback = self.now
+            observed = cia402.decode_statusword(statusword)
+            if observed is not None:
+                self.power.follow(observed)
+                if self.watching and observed in (cia402.FAULT, cia402.FAULT_REACTION):
+                    self._fault(FaultKind.DRIVE_STATE, f"CiA 402 state {observed}")
+        if any(key in values for key in _POWER_SCALE):
+            self._power_values.update(values)
+            v = {key: self._power_values.get(key, 0) * scale for key, scale in _POWER_SCALE.items()}
+            self.power_reading = PowerReading(
+                self.side, self.now, v[(g4.MOTOR_CURRENTS, g4.IQ_SUB)], v[(g4.MOTOR_CURRENTS, g4.ID_SUB)],
+                v[(g4.BATTERY, g4.BATTERY_CURRENT_SUB)], v[(g4.BATTERY, g4.CAPACITOR_VOLTAGE_SUB)],
+                v[(g4.BATTERY, g4.HEATSINK_SUB)], v[(g4.BATTERY, g4.BATTERY_VOLTAGE_SUB)])
+
+    def _fault(self, kind: FaultKind, text: str) -> None:
+        if kind in self._raised:
+            return
+        self._raised.add(kind)
+        logger.warning("%s: %s: %s", self.name, kind.value, text)
+        self.faults.append(Fault(self.now, self.name, kind, text))
+
+    # -- bring-up (blocking; the drive runs a receive thread meanwhile) ------------------------
+    def sdo_write(self, index: int, sub: int, value: int) -> None:
+        with self.sdo_lock:
+            obj = self.node.sdo[index]
+            (obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]).raw = value
+
+    def sdo_read(self, index: int, sub: int = 0):
+        with self.sdo_lock:
+            obj = self.node.sdo[index]
+            return (obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]).raw
+
+    def configure(self) -> None:
+        c = self.can_cfg
+        self.sdo_write(g4.HEARTBEAT_PRODUCER, 0, c.node_heartbeat_ms)
+        self.sdo_write(g4.HEARTBEAT_CONSUMER, 1, (c.master_node_id << 16) | c.controller_consumer_ms)
+        self.sdo_write(g4.MODES_OF_OPERATION, 0, g4.VELOCITY_MODE)
+        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, 2)
+        with self.sdo_lock:
+            if c.pdo_mapping == "write":
+                self._write_mapping()
+            else:
+                self.node.rpdo.read()
+                self.node.tpdo.read()
+        self._check_mapping()
+        for pdo_map in self.node.tpdo.map.values():
+            if pdo_map.enabled:
+                pdo_map.add_callback(self._on_tpdo)
+
+    def _write_mapping(self) -> None:
+        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, []]),
+                             (self.node.tpdo, [g4.TPDO1_MAP, g4.TPDO2_MAP, g4.TPDO3_MAP])):
+            pdos.read()
+            for number, entries in enumerate(layout, start=1):
+                pdo_map = pdos[number]
+                pdo_map.clear()
+                for index, sub in entries:
+                    pdo_map.add_variable(index, sub)
+                pdo_map.trans_type = 255
+                pdo_map.enabled = bool(entries)
+                if pdos is self.node.tpdo and entries:
+                    pdo_map.event_timer = FEEDBACK_PERIOD_MS if number == 1 else POWER_PERIOD_MS
+            pdos.save()
+
+    def _check_mapping(self) -> None:
+        rpdo = self.node.rpdo[1]
+        mapped = [(v.index, v.subindex) for v in rpdo]
+        if not rpdo.enabled or mapped != g4.RPDO1_MAP:
+            raise BringUpError(f"{self.name}: RPDO1 maps {mapped}, expected controlword + target velocity")
+        feedback = {(v.index, v.subindex) for m in self.node.tpdo.map.values() if m.enabled for v in m}
+        missing = [f"0x{i:04X}:{s}" for i, s in g4.TPDO1_MAP if (i, s) not in feedback]
+        if missing:
+            raise BringUpError(f"{self.name}: no TPDO carries {', '.join(missing)}")
+
+    # -- the tick ------------------------------------------------------------------------------
+    def check_watchdog(self, now: float) -> None:
+        if not self.watching:
+            return
+        consumer = self.can_cfg.heartbeat_consumer_ms / 1000.0
+        if self.last_heartbeat is None or now - self.last_heartbeat > consumer:
+            if self.nmt.state != nmt.LOST:
+                self.nmt.heartbeat_timeout()
+            self._fault(FaultKind.HEARTBEAT_LOSS, f"no heartbeat for {consumer * 1000:.0f} ms")
+        if self.last_feedback is None or now - self.last_feedback > self.can_cfg.feedback_timeout_ms / 1000.0:
+            self._fault(FaultKind.FEEDBACK_LOSS, "velocity feedback (TPDO1) stopped")
+
+    @property
+    def healthy(self) -> bool:
+        """No cause of a fault persists right now (the latch is the executive's business)."""
+        if not self.watching:
+            return False
+        now = self.now
+        heartbeat_ok = self.last_heartbeat is not None and \
+            now - self.last_heartbeat <= self.can_cfg.heartbeat_consumer_ms / 1000.0
+        feedback_ok = self.last_feedback is not None and \
+            now - self.last_feedback <= self.can_cfg.feedback_timeout_ms / 1000.0
+        return (heartbeat_ok and feedback_ok and self.nmt.state == nmt.OPERATIONAL
+                and self.active_emcy is None and self.power.state not in (cia402.FAULT, cia402.FAULT_REACTION))
+
+    def rearm(self) -> None:
+        """Allow each fault kind to be reported again once its cause has gone."""
+        if self.healthy:
+            self._raised.clear()
+
+    def command_frame(self, enable: bool, rpm: float) -> tuple[int, int]:
+        controlword = self.power.command_toward(enable)
+        if controlword is None:
+            controlword = cia402.CONTROLWORD["enable_operation" if self.power.state == cia402.ENABLED
+                                             else "disable_voltage"]
+            if not enable and self.power.state == cia402.DISABLED:
+                controlword = cia402.CONTROLWORD["disable_voltage"]
+        target = int(round(rpm)) if enable and self.power.state == cia402.ENABLED else 0
+        return controlword, target
+
+    def send_command(self, controlword: int, target_rpm: int) -> None:
+        rpdo = self.node.rpdo[1]
+        rpdo[0].raw = controlword
+        rpdo[1].raw = target_rpm
+        rpdo.transmit()

@@ -1,0 +1,113 @@
+"""Typed readings and commands shared by every layer (SI units, local ENU frame)."""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+
+class Side(enum.Enum):
+    LEFT = "left"
+    RIGHT = "right"
+
+
+@dataclass(frozen=True)
+class Pose:
+    x: float  # m east
+    y: float  # m north
+    yaw: float  # rad, 0 = east, counter-clockwise positive
+
+    def distance_to(self, other: "Pose") -> float:
+        return math.hypot(other.x - self.x, other.y - self.y)
+
+
+@dataclass(frozen=True)
+class DriveCommand:
+    """Body velocity request: forward speed and yaw rate."""
+
+    v: float  # m/s
+    omega: float  # rad/s
+
+    @staticmethod
+    def stop() -> "DriveCommand":
+        return DriveCommand(0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class WheelSpeeds:
+    left: float  # m/s at the wheel rim, positive forward
+    right: float
+
+
+@dataclass(frozen=True)
+class WheelFeedback:
+    """One controller's velocity feedback (TPDO1), converted to the wheel."""
+
+    side: Side
+    t: float
+    motor_rpm: float  # as the controller reports it, sign as mounted
+    wheel_speed: float  # m/s, positive drives the robot forward
+    statusword: int
+
+
+@dataclass(frozen=True)
+class PowerReading:
+    """One controller's electrical feedback (TPDO2)."""
+
+    side: Side
+    t: float
+    iq: float  # A
+    id: float  # A
+    battery_current: float  # A, negative while regenerating
+    capacitor_voltage: float  # V
+    heatsink_temperature: float  # deg C
+    battery_voltage: float  # V
+
+
+class FaultKind(enum.Enum):
+    HEARTBEAT_LOSS = "heartbeat_loss"
+    NMT_STATE = "nmt_state"
+    EMCY = "emcy"
+    FEEDBACK_LOSS = "feedback_loss"
+    DRIVE_STATE = "drive_state"
+    CAN_ERROR = "can_error"
+    BRINGUP = "bringup"
+
+
+@dataclass(frozen=True)
+class Fault:
+    t: float
+    source: str
+    kind: FaultKind
+    text: str
+
+    def as_json(self) -> dict:
+        return {"t_s": round(self.t, 3), "source": self.source, "kind": self.kind.value, "text": self.text}
+
+
+@dataclass
+class CanCounters:
+    frames_tx: int = 0
+    frames_rx: int = 0
+    errors: int = 0
+    recoveries: int = 0
+
+    def as_json(self) -> dict:
+        return {"frames_tx": self.frames_tx, "frames_rx": self.frames_rx, "errors": self.errors}
+
+
+@dataclass
+class EmcyReport:
+    """A decoded CANopen emergency message."""
+
+    node_id: int
+    t: float
+    code: int  # CiA 301 error code
+    register: int
+    sevcon_fault_id: int | None
+    text: str
+    raw: bytes = field(default=b"", repr=False)
+
+    @property
+    def is_reset(self) -> bool:
+        return self.code == 0

@@ -1,0 +1,62 @@
+"""The whole simulated robot on one simulated CAN bus: two Gen4 controllers, drive trains, world."""
+from __future__ import annotations
+
+import logging
+import random
+
+from ..config import RobotConfig
+from ..messages import Pose, Side
+from .bus import SimAdapter, SimCanHub
+from .gen4 import SimGen4
+from .world import World
+
+logger = logging.getLogger(__name__)
+
+PHYSICS_RATE_HZ = 100.0
+
+
+class SimRobot:
+    def __init__(self, robot: RobotConfig, clock_now, seed: int = 0, start: Pose | None = None,
+                 slip: float = 0.0):
+        self.robot = robot
+        self.rng = random.Random(seed)
+        self.hub = SimCanHub(clock_now, seed=self.rng.randrange(1 << 30))
+        self.world = World(robot.geometry, start or Pose(0.0, 0.0, 0.0), slip,
+                           random.Random(self.rng.randrange(1 << 30)))
+        self.controllers: dict[Side, SimGen4] = {}
+        for side in Side:
+            node = robot.can.node(side)
+            self.controllers[side] = SimGen4(side.value, node.node_id, str(robot.eds_path), self.hub,
+                                             robot.geometry, robot.sim, robot.limits.motor_current_a)
+            self.hub.attach_device(self.controllers[side].on_frame)
+        self._last = clock_now()
+        self._powered = False
+
+    def adapter(self) -> SimAdapter:
+        """A new CAN adapter onto the simulated bus (what a USB-CAN dongle is to the real one)."""
+        return SimAdapter(self.hub)
+
+    def power_on(self, now: float) -> None:
+        self._powered = True
+        self._last = now
+        for controller in self.controllers.values():
+            controller.power_on(now)
+
+    def controller(self, side: Side) -> SimGen4:
+        return self.controllers[side]
+
+    def tick(self, now: float) -> None:
+        if not self._powered:
+            self.power_on(now)
+        dt = now - self._last
+        self._last = now
+        for controller in self.controllers.values():
+            controller.tick(now, dt)
+        left = self.controllers[Side.LEFT]
+        right = self.controllers[Side.RIGHT]
+        self.world.step(self.robot.can.left.motor_direction * left.drive.wheel_speed,
+                        self.robot.can.right.motor_direction * right.drive.wheel_speed, dt)
+
+    @property
+    def true_pose(self) -> Pose:
+        return self.world.pose

@@ -1,0 +1,34 @@
+"""The 2-D vehicle: integrates the true pose from the two wheels' rim speeds, with slip."""
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+
+from ..config import Geometry
+from ..messages import Pose
+
+
+@dataclass
+class World:
+    geometry: Geometry
+    pose: Pose = field(default_factory=lambda: Pose(0.0, 0.0, 0.0))
+    slip: float = 0.0  # fraction of rim speed lost, with noise of the same size
+    rng: random.Random = field(default_factory=lambda: random.Random(0))
+    v: float = 0.0
+    omega: float = 0.0
+    distance: float = 0.0
+
+    def step(self, left_rim: float, right_rim: float, dt: float) -> None:
+        if self.slip > 0.0:
+            left_rim *= 1.0 - self.slip * (1.0 + self.rng.gauss(0.0, 0.5))
+            right_rim *= 1.0 - self.slip * (1.0 + self.rng.gauss(0.0, 0.5))
+        v = (left_rim + right_rim) / 2.0
+        omega = (right_rim - left_rim) / self.geometry.wheel_separation_m
+        yaw_mid = self.pose.yaw + omega * dt / 2.0
+        x = self.pose.x + v * math.cos(yaw_mid) * dt
+        y = self.pose.y + v * math.sin(yaw_mid) * dt
+        yaw = math.atan2(math.sin(self.pose.yaw + omega * dt), math.cos(self.pose.yaw + omega * dt))
+        self.pose = Pose(x, y, yaw)
+        self.v, self.omega = v, omega
+        self.distance += abs(v) * dt

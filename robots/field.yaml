@@ -1,0 +1,30 @@
+# The field robot: two Sevcon Gen4 controllers (slave mode, CiA 402) on one CAN bus.
+name: field
+geometry:
+  wheel_separation_m: 1.20
+  wheel_radius_m: 0.30
+  gear_ratio: 20.0
+can:
+  spec: sim                  # or slcan:/dev/ttyACM0@500000, socketcan:can0, pcan:PCAN_USBBUS1 ...
+  master_node_id: 100
+  left:  {node_id: 1, motor_direction: 1}
+  right: {node_id: 2, motor_direction: -1}   # mirrored motor: positive rpm drives backwards
+  eds: gen4.eds
+  pdo_mapping: write         # "read" when the controller's mapping is locked (access level)
+  command_rate_hz: 20
+  node_heartbeat_ms: 100
+  master_heartbeat_ms: 100
+  controller_consumer_ms: 300
+  heartbeat_consumer_ms: 250
+  feedback_timeout_ms: 250
+limits:
+  max_speed_mps: 1.5
+  max_accel_mps2: 0.8
+  max_yaw_rate_rps: 0.8
+  max_yaw_accel_rps2: 1.5
+  motor_current_a: 250
+chamber:
+  node: right
+  output: 2
+  travel_s: 4.0
+  timeout_s: 10.0
