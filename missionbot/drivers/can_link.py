@@ -20,8 +20,9 @@ REOPEN_INTERVAL_S = 0.5
 
 class CanLink(can.BusABC):
     def __init__(self, opener: Callable[[], can.BusABC], name: str = "can",
-                 on_error: Callable[[str], None] | None = None):
+                 on_error: Callable[[str], None] | None = None, stamp: Callable[[], float] = time.time):
         self._opener = opener
+        self._stamp = stamp
         self._inner: can.BusABC | None = opener()
         self.counters = CanCounters()
         self.taps: list[Callable[[can.Message], None]] = []
@@ -65,6 +66,8 @@ class CanLink(can.BusABC):
             if self._inner is None:
                 self.counters.errors += 1
                 raise can.CanOperationError("CAN adapter is not open")
+        if not msg.timestamp:
+            msg.timestamp = self._stamp()
         try:
             self._inner.send(msg, timeout)
         except (can.CanError, OSError) as exc:

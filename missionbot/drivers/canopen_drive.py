@@ -41,6 +41,7 @@ class CanopenDrive:
         self._next_heartbeat = 0.0
         self.last_sent: dict[Side, tuple[int, int]] = {}
         self.zero_forced_ticks = 0
+        self.rpm_override: dict[Side, float] | None = None  # commissioning: motor rpm per node
         link.on_error = self._on_link_error
 
     # -- bring-up and shutdown (blocking) ----------------------------------------------------
@@ -151,6 +152,8 @@ class CanopenDrive:
             for side, node in self.nodes.items():
                 speed = wheels.left if side is Side.LEFT else wheels.right
                 rpm = wheel_speed_to_motor_rpm(speed, self.robot.geometry, node.cfg.motor_direction)
+                if self.rpm_override is not None:
+                    rpm = self.rpm_override.get(side, 0.0) if enable else 0.0
                 if node.nmt.state == nmt.OPERATIONAL:
                     frame = node.command_frame(enable, rpm)
                     node.send_command(*frame)
@@ -160,7 +163,8 @@ class CanopenDrive:
         for node in self.nodes.values():
             node.rearm()
 
-    def reset_faults(self) -> None:
-        """Acknowledge: a fault reset goes out with the next command (the power table's path)."""
+    def acknowledge(self) -> None:
+        """The operator's acknowledge: controllers in Fault get a fault reset with the next command."""
         for node in self.nodes.values():
-            node.rearm()
+            node.reset_requested = True
+            node.active_emcy = None

@@ -56,6 +56,7 @@ class DriveNode:
         self.faults: list[Fault] = []  # new faults, drained by the drive each tick
         self._raised: set[FaultKind] = set()
         self.booted = threading.Event()
+        self.reset_requested = False
         self.watching = False
         network.subscribe(0x700 + node_cfg.node_id, self._on_heartbeat)
         self.node.emcy.add_callback(self._on_emcy)
@@ -198,6 +199,10 @@ class DriveNode:
             self._raised.clear()
 
     def command_frame(self, enable: bool, rpm: float) -> tuple[int, int]:
+        if self.power.state == cia402.FAULT and not self.reset_requested:
+            return cia402.CONTROLWORD["disable_voltage"], 0  # a fault stays until acknowledged
+        if self.power.state != cia402.FAULT:
+            self.reset_requested = False
         controlword = self.power.command_toward(enable)
         if controlword is None:
             controlword = cia402.CONTROLWORD["enable_operation" if self.power.state == cia402.ENABLED

@@ -1,0 +1,163 @@
+"""The one entry point: missionbot run | validate | sim-hw | can | diagram."""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+
+from . import cli_can
+from .config import load_robot
+from .drivers.can_spec import CanSpecError
+from .yamlsource import ConfigError
+
+logger = logging.getLogger("missionbot")
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="missionbot", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="count", default=0)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a mission (on the simulated robot unless --can/--hw says otherwise)")
+    run.add_argument("mission")
+    run.add_argument("--robot", default=None, help="robot name (robots/NAME.yaml) or file")
+    where = run.add_mutually_exclusive_group()
+    where.add_argument("--sim", action="store_true", help="the simulated robot (default)")
+    where.add_argument("--hw", metavar="HW.yaml", help="a robot file for the real hardware")
+    run.add_argument("--can", dest="can_spec", default=None, help="python-can spec, e.g. slcan:/dev/pts/3@500000")
+    run.add_argument("--seed", type=int, default=1)
+    run.add_argument("--realtime", action="store_true", help="run the simulation on the wall clock")
+    run.add_argument("--scenario", default=None)
+    run.add_argument("--summary", default=None, help="write the run summary JSON here")
+    run.add_argument("--can-log", default=None, help="write CAN traffic (.log candump, .asc, .blf)")
+    run.add_argument("--max-sim-s", type=float, default=3600.0)
+
+    validate = sub.add_parser("validate", help="check mission, robot or scenario files")
+    validate.add_argument("files", nargs="+")
+
+    simhw = sub.add_parser("sim-hw", help="the simulated robot as hardware on a pty (slcan)")
+    simhw.add_argument("--robot", default=None)
+    simhw.add_argument("--seed", type=int, default=0)
+
+    diagram = sub.add_parser("diagram", help="print a state machine as mermaid")
+    diagram.add_argument("machine", choices=["node", "nmt", "mode", "mission"])
+
+    cli_can.add_parser(sub)
+    return parser
+
+
+def _cmd_run(args) -> int:
+    from .mission import load_mission
+    from .scenario import load_scenario
+    from .scripted_run import run_scripted
+
+    robot = load_robot(args.hw or args.robot)
+    mission = load_mission(args.mission)
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    summary = run_scripted(mission, robot, can_spec=args.can_spec, seed=args.seed, realtime=args.realtime,
+                           scenario=scenario, can_log=args.can_log, max_sim_s=args.max_sim_s)
+    text = json.dumps(summary, indent=2)
+    if args.summary:
+        Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.summary).write_text(text + "\n")
+    print(f"{summary['mission']}: {summary['outcome']} in {summary['sim_time_s']:.1f} s simulated "
+          f"({summary['wall_time_s']:.2f} s wall), {len(summary['faults'])} faults")
+    if summary["scripted_drive"].get("error"):
+        print(f"error: {summary['scripted_drive']['error']}", file=sys.stderr)
+    return EXIT_OK if summary["outcome"] == "completed" else EXIT_RUN_FAILED
+
+
+def _kind_of(path: Path) -> str:
+    from .yamlsource import load_yaml
+
+    data = load_yaml(path)
+    if isinstance(data, dict):
+        if "waypoints" in data:
+            return "mission"
+        if "geometry" in data or "can" in data:
+            return "robot"
+        if data.keys() & {"start", "gps", "imu", "wheels", "faults"}:
+            return "scenario"
+    raise ConfigError(path, getattr(data, "line", 1), "(top)", "not a mission, robot or scenario file")
+
+
+def _cmd_validate(args) -> int:
+    from .mission import load_mission
+    from .scenario import load_scenario
+
+    status = EXIT_OK
+    for name in args.files:
+        path = Path(name)
+        try:
+            kind = _kind_of(path)
+            {"mission": load_mission, "robot": load_robot, "scenario": load_scenario}[kind](path)
+            print(f"{path}: ok ({kind})")
+        except ConfigError as exc:
+            print(str(exc), file=sys.stderr)
+            status = EXIT_BAD_INPUT
+    return status
+
+
+def _cmd_sim_hw(args) -> int:
+    from .sim.hw import SimHardware
+
+    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True)
+    print(json.dumps({"can": hardware.can_spec}), flush=True)
+
+    def _stop(signum, frame):
+        hardware.runtime.stop()
+
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    try:
+        hardware.run_forever()
+    finally:
+        hardware.stop()
+    return EXIT_OK
+
+
+def _cmd_diagram(args) -> int:
+    from .fsm import cia402, nmt
+
+    if args.machine in ("mode", "mission"):
+        print(f"the {args.machine} machine arrives with the mission executive", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(nmt.diagram())
+    print()
+    print(cia402.diagram())
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        if args.command == "run":
+            return _cmd_run(args)
+        if args.command == "validate":
+            return _cmd_validate(args)
+        if args.command == "sim-hw":
+            return _cmd_sim_hw(args)
+        if args.command == "diagram":
+            return _cmd_diagram(args)
+        if args.command == "can":
+            return cli_can.run(args, load_robot(args.robot))
+    except ConfigError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (CanSpecError, cli_can.UsageError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        return EXIT_RUN_FAILED
+    return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

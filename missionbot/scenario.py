@@ -1,0 +1,89 @@
+"""Scenario files (simulation only): start pose, error models and timed fault injections."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Optional
+
+from .messages import Side
+from .yamlsource import ConfigError, bind, load_yaml
+
+logger = logging.getLogger(__name__)
+
+FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
+                    "gps_jump", "gps_dropout", "nmea_corruption", "imu_stop", "imu_corruption", "pad_loss"]
+# what the simulation can inject so far; the others arrive with the GPS, IMU and pad simulations
+SUPPORTED_FAULTS = {"heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss"}
+NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss"}
+
+
+@dataclass(frozen=True)
+class StartSpec:
+    x: float = 0.0
+    y: float = 0.0
+    heading_deg: float = 90.0
+
+
+@dataclass(frozen=True)
+class GpsSpec:
+    model: Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"] = "rtk_fixed"
+    rate_hz: float = 5.0
+
+
+@dataclass(frozen=True)
+class ImuSpec:
+    compass_offset_deg: float = 0.0
+    rate_hz: float = 100.0
+
+
+@dataclass(frozen=True)
+class WheelsSpec:
+    slip: float = 0.0
+
+    def validate(self):
+        if not 0.0 <= self.slip < 0.5:
+            return "slip", "must be within 0..0.5"
+        return None
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    at_s: float
+    kind: FaultName
+    node: Optional[Side] = None
+    duration_s: Optional[float] = None
+    fault: Optional[Literal["overtemperature", "rpdo_timeout", "generic"]] = None
+    dx_m: float = 0.0
+    dy_m: float = 0.0
+    rate: float = 0.0
+
+    def validate(self):
+        if self.at_s < 0:
+            return "at_s", "must not be negative"
+        if self.kind in NEEDS_NODE and self.node is None:
+            return "node", f"{self.kind} needs node: left or right"
+        if self.kind == "emcy" and self.fault is None:
+            return "fault", "emcy needs fault: overtemperature, rpdo_timeout or generic"
+        if self.duration_s is not None and self.duration_s <= 0:
+            return "duration_s", "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    start: StartSpec = field(default_factory=StartSpec)
+    gps: GpsSpec = field(default_factory=GpsSpec)
+    imu: ImuSpec = field(default_factory=ImuSpec)
+    wheels: WheelsSpec = field(default_factory=WheelsSpec)
+    faults: list[FaultSpec] = field(default_factory=list)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    data = load_yaml(path)
+    scenario = bind(Scenario, data, path)
+    for i, fault in enumerate(scenario.faults):
+        if fault.kind not in SUPPORTED_FAULTS:
+            raise ConfigError(path, data["faults"].line_of(i), f"faults[{i}].kind",
+                              f"{fault.kind} cannot be injected yet (supported: {', '.join(sorted(SUPPORTED_FAULTS))})")
+    return scenario

@@ -1,0 +1,63 @@
+"""Timed fault injection into the simulated robot, from a scenario's fault list."""
+from __future__ import annotations
+
+import logging
+
+from .. import gen4_objects as g4
+from ..scenario import FaultSpec
+from .robot import SimRobot
+
+logger = logging.getLogger(__name__)
+
+_EMCY = {
+    "overtemperature": (g4.EMCY_DEVICE_TEMPERATURE, g4.FAULT_OVERTEMPERATURE),
+    "rpdo_timeout": (g4.EMCY_RPDO_TIMEOUT, g4.FAULT_RPDO_TIMEOUT),
+    "generic": (g4.EMCY_GENERIC, g4.FAULT_GENERIC),
+}
+
+
+class FaultInjector:
+    """Applies each fault at its time and undoes it after its duration. ``master_silent`` is read
+    by the run: while set, the master's heartbeat and commands stop, as if the PC had hung."""
+
+    def __init__(self, sim: SimRobot, faults: list[FaultSpec]):
+        self.sim = sim
+        self.pending = sorted(faults, key=lambda f: f.at_s)
+        self.active: list[tuple[float, FaultSpec]] = []
+        self.master_silent = False
+        self.log: list[tuple[float, str]] = []
+
+    def tick(self, now: float) -> None:
+        while self.pending and self.pending[0].at_s <= now:
+            fault = self.pending.pop(0)
+            self._apply(fault, True)
+            self.log.append((now, f"inject {fault.kind}"))
+            if fault.duration_s is not None:
+                self.active.append((now + fault.duration_s, fault))
+        for entry in [e for e in self.active if e[0] <= now]:
+            self.active.remove(entry)
+            self._apply(entry[1], False)
+            self.log.append((now, f"end {entry[1].kind}"))
+
+    def _apply(self, fault: FaultSpec, on: bool) -> None:
+        controller = self.sim.controller(fault.node) if fault.node is not None else None
+        if fault.kind == "heartbeat_loss":
+            controller.faults.heartbeat_stopped = on
+        elif fault.kind == "feedback_loss":
+            controller.faults.tpdo_stopped = on
+        elif fault.kind == "emcy" and on:
+            code, fault_id = _EMCY[fault.fault]
+            if fault.fault == "overtemperature":
+                controller.drive.heatsink_temperature = 95.0
+            controller.raise_fault(code, fault_id)
+        elif fault.kind == "master_loss":
+            self.master_silent = on
+        elif fault.kind == "can_rx_error" and on:
+            for adapter in self.sim.hub.adapters:
+                if hasattr(adapter, "inject_receive_error"):
+                    adapter.inject_receive_error()
+        elif fault.kind == "bus_off":
+            for adapter in list(self.sim.hub.adapters):
+                if hasattr(adapter, "set_bus_off"):
+                    adapter.set_bus_off(on)
+        logger.info("fault %s %s", fault.kind, "on" if on else "off")
