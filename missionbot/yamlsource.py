@@ -172,7 +172,7 @@ def _bind_dataclass(cls: type, data: Any, file: str | Path, field: str, line: in
         sub = f"{field}.{name}" if field else name
         if name not in data:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise ConfigError(file, getattr(data, "line", line), sub, "missing key")
+                raise ConfigError(file, line or getattr(data, "line", 1), sub, "missing key")
             continue
         values[name] = bind(hints[name], data[name], file, sub, line_of(name))
     try:

@@ -27,7 +27,7 @@ class CanLink(can.BusABC):
         self.counters = CanCounters()
         self.taps: list[Callable[[can.Message], None]] = []
         self.on_error = on_error
-        self._last_reopen = 0.0
+        self._last_reopen = float('-inf')
         super().__init__(channel=name)
 
     @property
@@ -43,7 +43,7 @@ class CanLink(can.BusABC):
         self._reopen()
 
     def _reopen(self) -> None:
-        now = time.monotonic()
+        now = self._stamp()  # the run's clock: simulated time in a simulated run
         if now - self._last_reopen < REOPEN_INTERVAL_S:
             return
         self._last_reopen = now

@@ -61,6 +61,7 @@ class CanopenDrive:
         self.now = now
         with self.background_rx():
             for node in self.nodes.values():
+                node.watching = False
                 node.now = now
                 node.booted.clear()
                 node.nmt.reset_sent()
@@ -154,7 +155,8 @@ class CanopenDrive:
                 rpm = wheel_speed_to_motor_rpm(speed, self.robot.geometry, node.cfg.motor_direction)
                 if self.rpm_override is not None:
                     rpm = self.rpm_override.get(side, 0.0) if enable else 0.0
-                if node.nmt.state == nmt.OPERATIONAL:
+                # a silent node may still be listening: it gets its zero too
+                if node.nmt.state in (nmt.OPERATIONAL, nmt.LOST):
                     frame = node.command_frame(enable, rpm)
                     node.send_command(*frame)
                     self.last_sent[side] = frame

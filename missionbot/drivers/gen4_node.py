@@ -57,6 +57,7 @@ class DriveNode:
         self._raised: set[FaultKind] = set()
         self.booted = threading.Event()
         self.reset_requested = False
+        self.tick_period = 1.0 / can_cfg.command_rate_hz
         self.watching = False
         network.subscribe(0x700 + node_cfg.node_id, self._on_heartbeat)
         self.node.emcy.add_callback(self._on_emcy)
@@ -173,7 +174,9 @@ class DriveNode:
         if not self.watching:
             return
         consumer = self.can_cfg.heartbeat_consumer_ms / 1000.0
-        if self.last_heartbeat is None or now - self.last_heartbeat > consumer:
+        # frames are seen only when the tick pumps the bus, up to one period after they arrived:
+        # trip one period early so that the silence since the real last heartbeat stays ≤ consumer
+        if self.last_heartbeat is None or now - self.last_heartbeat > consumer - self.tick_period:
             if self.nmt.state != nmt.LOST:
                 self.nmt.heartbeat_timeout()
             self._fault(FaultKind.HEARTBEAT_LOSS, f"no heartbeat for {consumer * 1000:.0f} ms")
@@ -187,7 +190,7 @@ class DriveNode:
             return False
         now = self.now
         heartbeat_ok = self.last_heartbeat is not None and \
-            now - self.last_heartbeat <= self.can_cfg.heartbeat_consumer_ms / 1000.0
+            now - self.last_heartbeat <= self.can_cfg.heartbeat_consumer_ms / 1000.0 - self.tick_period
         feedback_ok = self.last_feedback is not None and \
             now - self.last_feedback <= self.can_cfg.feedback_timeout_ms / 1000.0
         return (heartbeat_ok and feedback_ok and self.nmt.state == nmt.OPERATIONAL
@@ -199,10 +202,9 @@ class DriveNode:
             self._raised.clear()
 
     def command_frame(self, enable: bool, rpm: float) -> tuple[int, int]:
-        if self.power.state == cia402.FAULT and not self.reset_requested:
-            return cia402.CONTROLWORD["disable_voltage"], 0  # a fault stays until acknowledged
-        if self.power.state != cia402.FAULT:
-            self.reset_requested = False
+        if self.power.state == cia402.FAULT:  # a fault stays until acknowledged
+            return cia402.CONTROLWORD["fault_reset" if self.reset_requested else "disable_voltage"], 0
+        self.reset_requested = False
         controlword = self.power.command_toward(enable)
         if controlword is None:
             controlword = cia402.CONTROLWORD["enable_operation" if self.power.state == cia402.ENABLED
@@ -214,6 +216,8 @@ class DriveNode:
 
     def send_command(self, controlword: int, target_rpm: int) -> None:
         rpdo = self.node.rpdo[1]
+        if len(rpdo.map) != len(g4.RPDO1_MAP):
+            return  # not configured (bring-up did not finish): nothing to send it with
         rpdo[0].raw = controlword
         rpdo[1].raw = target_rpm
         rpdo.transmit()

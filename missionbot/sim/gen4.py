@@ -234,9 +234,9 @@ class SimGen4:
 
     def _on_write(self, index: int, subindex: int, od, data: bytes) -> None:
         value = od.decode_raw(data)
+        if 0x1400 <= index <= 0x1BFF and self.faults.locked_mapping:
+            raise SdoAbortedError(ABORT_LOCKED)
         if 0x1600 <= index <= 0x1603 or 0x1A00 <= index <= 0x1A03:
-            if self.faults.locked_mapping:
-                raise SdoAbortedError(ABORT_LOCKED)
             comm = index - 0x200
             if subindex and not self._od_int(comm, 1) & PDO_INVALID:
                 raise SdoAbortedError(ABORT_MAPPING_WHILE_VALID)
