@@ -113,7 +113,7 @@ def run(args, robot: RobotConfig) -> int:
             return _spin(drive, robot, args)
         with drive.background_rx():
             if args.can_command == "probe":
-                time.sleep(max(0.3, robot.can.node_heartbeat_ms / 1000.0 * 1.5))
+                time.sleep(0.6)  # hear at least one heartbeat at the factory period (500 ms)
                 return _probe(drive, robot, _targets(robot, args.nodes))
             if args.can_command == "sdo":
                 return _sdo(drive, robot, args)

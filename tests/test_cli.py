@@ -1,0 +1,115 @@
+"""The command line end to end, including hardware in the loop over an slcan pty."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from missionbot.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_run_demo_completes_and_writes_summary(tmp_path, capsys):
+    summary = tmp_path / "s.json"
+    assert main(["run", str(ROOT / "missions/demo.yaml"), "--summary", str(summary)]) == 0
+    data = json.loads(summary.read_text())
+    assert data["mission"] == "demo" and data["outcome"] == "completed"
+    assert data["can"]["frames_tx"] > 100 and data["can"]["errors"] == 0
+    assert [w["id"] for w in data["waypoints"]] == ["plot-1", "plot-2"]
+    pose = data["scripted_drive"]["true_pose"]
+    assert pose["x"] == pytest.approx(6.0, abs=0.15)  # the first leg, by wheel feedback
+    assert pose["heading_deg"] == pytest.approx(0.0, abs=3.0) or pose["heading_deg"] > 357  # turned north
+
+
+def test_run_with_heartbeat_loss_records_the_fault(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("faults:\n  - {at_s: 2.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
+    summary = tmp_path / "s.json"
+    assert main(["run", str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario), "--summary", str(summary)]) == 0
+    data = json.loads(summary.read_text())
+    kinds = [(f["source"], f["kind"]) for f in data["faults"]]
+    assert ("left", "heartbeat_loss") in kinds
+    first = next(f for f in data["faults"] if f["kind"] == "heartbeat_loss")
+    assert 2.0 < first["t_s"] <= 2.3
+
+
+def test_run_that_cannot_finish_is_aborted(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("faults:\n  - {at_s: 1.0, kind: heartbeat_loss, node: right}\n")
+    summary = tmp_path / "s.json"
+    assert main(["run", str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario), "--summary", str(summary),
+                 "--max-sim-s", "20"]) == 1
+    assert json.loads(summary.read_text())["outcome"] == "aborted"
+
+
+def test_validate_reports_file_line_field(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nwaypoints:\n  - {id: a, x: 1, y: 2, heading_deg: north}\n")
+    assert main(["validate", str(ROOT / "missions/demo.yaml"), str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:3: waypoints[0].heading_deg: must be a number" in err
+
+
+def test_scenario_kind_not_yet_simulated_is_refused(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("faults:\n  - {at_s: 1.0, kind: gps_jump, dx_m: 5.0}\n")
+    assert main(["run", str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario)]) == 2
+    assert f"{scenario}:2: faults[0].kind: gps_jump cannot be injected yet" in capsys.readouterr().err
+
+
+def test_bad_can_spec_is_a_clear_error(capsys):
+    assert main(["can", "--can", "nonsense", "probe"]) == 2
+    assert "expected 'sim' or INTERFACE:CHANNEL" in capsys.readouterr().err
+
+
+def test_can_commands_on_the_simulated_robot(capsys):
+    assert main(["can", "--can", "sim", "probe", "left"]) == 0
+    out = capsys.readouterr().out
+    assert "device type 0xFFFF0192 (CiA 402 drive)" in out and "NMT PreOperational" in out
+    assert main(["can", "--can", "sim", "sdo", "read", "right", "0x1000"]) == 0
+    assert "0xFFFF0192" in capsys.readouterr().out
+    assert main(["can", "--can", "sim", "sdo", "write", "left", "0x6C11:1", "1"]) == 1
+    assert "SDO abort 0x08000021" in capsys.readouterr().err
+    assert main(["can", "--can", "sim", "faults"]) == 0
+    assert "no active faults" in capsys.readouterr().out
+    assert main(["can", "--can", "sim", "dump", "--seconds", "1.2"]) == 0
+    assert "heartbeat node 1" in capsys.readouterr().out
+
+
+def test_diagram_prints_mermaid(capsys):
+    assert main(["diagram", "node"]) == 0
+    assert "stateDiagram" in capsys.readouterr().out
+
+
+@pytest.fixture
+def sim_hw():
+    proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "sim-hw"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        line = proc.stdout.readline()
+        spec = json.loads(line)["can"]
+        assert spec.startswith("slcan:/dev/pts/")
+        yield spec
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+        assert proc.returncode == 0
+
+
+def test_cross_process_over_slcan_pty(sim_hw, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    probe = subprocess.run([sys.executable, "-m", "missionbot.cli", "can", "--can", sim_hw, "probe"],
+                           capture_output=True, text=True, timeout=60, env=env)
+    assert probe.returncode == 0, probe.stderr
+    assert probe.stdout.count("device type 0xFFFF0192") == 2
+    summary = tmp_path / "s.json"
+    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/demo.yaml"),
+                          "--can", sim_hw, "--summary", str(summary)],
+                         capture_output=True, text=True, timeout=120, env=env)
+    assert run.returncode == 0, run.stderr + run.stdout
+    data = json.loads(summary.read_text())
+    assert data["outcome"] == "completed" and data["can"]["frames_rx"] > 200
+    assert data["faults"] == []
