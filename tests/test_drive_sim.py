@@ -79,7 +79,7 @@ def test_heartbeat_loss_commands_zero_within_consumer_time(session):
     session.runtime.run(duration=3.0)
     sim_left = session.sim.controller(Side.LEFT)
     sim_left.faults.heartbeat_stopped = True
-    last_heartbeat = max(f.timestamp for f in frames if f.arbitration_id == 0x700 + sim_left.node_id)
+    last_heartbeat = sim_left.last_heartbeat_sent
     session.runtime.run(duration=1.0)
     fault = next(f for f in session.drive.faults if f.kind is FaultKind.HEARTBEAT_LOSS)
     assert fault.source == "left"

@@ -88,7 +88,8 @@ class DriveNode:
         self._fault(FaultKind.EMCY, report.text)
 
     def _on_tpdo(self, pdo_map) -> None:
-        values = {(var.index, var.subindex): var.raw for var in pdo_map}
+        # decode_raw directly: Variable.raw logs and formats the index on every read
+        values = {(var.index, var.subindex): var.od.decode_raw(var.data) for var in pdo_map}
         if (g4.VELOCITY_ACTUAL, 0) in values or (g4.STATUSWORD, 0) in values:
             statusword = values.get((g4.STATUSWORD, 0), self.feedback.statusword if self.feedback else 0)
             rpm = float(values.get((g4.VELOCITY_ACTUAL, 0), self.feedback.motor_rpm if self.feedback else 0.0))
@@ -176,7 +177,7 @@ class DriveNode:
         consumer = self.can_cfg.heartbeat_consumer_ms / 1000.0
         # frames are seen only when the tick pumps the bus, up to one period after they arrived:
         # trip one period early so that the silence since the real last heartbeat stays ≤ consumer
-        if self.last_heartbeat is None or now - self.last_heartbeat > consumer - self.tick_period:
+        if self.last_heartbeat is None or now - self.last_heartbeat >= consumer - self.tick_period - 1e-6:
             if self.nmt.state != nmt.LOST:
                 self.nmt.heartbeat_timeout()
             self._fault(FaultKind.HEARTBEAT_LOSS, f"no heartbeat for {consumer * 1000:.0f} ms")
@@ -190,7 +191,7 @@ class DriveNode:
             return False
         now = self.now
         heartbeat_ok = self.last_heartbeat is not None and \
-            now - self.last_heartbeat <= self.can_cfg.heartbeat_consumer_ms / 1000.0 - self.tick_period
+            now - self.last_heartbeat < self.can_cfg.heartbeat_consumer_ms / 1000.0 - self.tick_period - 1e-6
         feedback_ok = self.last_feedback is not None and \
             now - self.last_feedback <= self.can_cfg.feedback_timeout_ms / 1000.0
         return (heartbeat_ok and feedback_ok and self.nmt.state == nmt.OPERATIONAL

@@ -101,6 +101,7 @@ class SimGen4:
         self.rpdos: dict[int, _Pdo] = {}
         self.tpdos: dict[int, _Pdo] = {}
         self.now = 0.0
+        self.last_heartbeat_sent: float | None = None
         self.rpdo_count = 0
         self._rx_dispatch: dict[int, callable] = {}
 
@@ -241,6 +242,8 @@ class SimGen4:
             if subindex and not self._od_int(comm, 1) & PDO_INVALID:
                 raise SdoAbortedError(ABORT_MAPPING_WHILE_VALID)
         if index == g4.CONTROLWORD:
+            if value == self._controlword:
+                return  # the same word every RPDO: nothing new to do
             for command in cia402.commands_of_controlword(value, self._controlword):
                 if self.power.apply(command):
                     break
@@ -301,6 +304,7 @@ class SimGen4:
             self._next_heartbeat = max(self._next_heartbeat + self._heartbeat_ms / 1000.0, now)
             if not self.faults.heartbeat_stopped:
                 self.network.send_message(0x700 + self.node_id, bytes([self.nmt_state]))
+                self.last_heartbeat_sent = now
         if operational and not self.faults.tpdo_stopped:
             for pdo in self.tpdos.values():
                 if pdo.valid and pdo.event_ms and now >= pdo.next_due:
