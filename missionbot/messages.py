@@ -111,3 +111,56 @@ class EmcyReport:
     @property
     def is_reset(self) -> bool:
         return self.code == 0
+
+
+class FixQuality(enum.IntEnum):
+    """NMEA GGA fix quality indicator."""
+
+    NONE = 0
+    STANDALONE = 1
+    DGPS = 2
+    PPS = 3
+    RTK_FIXED = 4
+    RTK_FLOAT = 5
+    DEAD_RECKONING = 6
+
+
+@dataclass(frozen=True)
+class GpsFix:
+    """One accepted GGA fix, with its position in the local ENU frame."""
+
+    t: float  # loop time of reception
+    utc: str  # receiver time of fix, hhmmss.ss
+    talker: str
+    quality: FixQuality
+    satellites: int
+    hdop: float
+    lat: float
+    lon: float
+    altitude: float | None
+    x: float
+    y: float
+    sigma: float  # 1-σ horizontal position error, m
+
+
+@dataclass(frozen=True)
+class GpsVelocity:
+    """Speed and course over ground (RMC / VTG)."""
+
+    t: float
+    speed: float  # m/s
+    course: float | None  # ENU yaw of the motion, rad; None when not moving
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    """Attitude in ENU (yaw 0 = east, counter-clockwise) and body rates (rad/s, z up)."""
+
+    t: float
+    roll: float
+    pitch: float
+    yaw: float
+    roll_rate: float
+    pitch_rate: float
+    yaw_rate: float
+    device_time: float  # s, from the device's timer

@@ -1,0 +1,114 @@
+"""A simulated GPS receiver: NMEA GGA + RMC bytes from the world's true pose, with error models
+(standalone, DGPS, RTK float, RTK fixed, perfect) and injectable jumps, dropouts, quality
+changes and byte corruption."""
+from __future__ import annotations
+
+import datetime
+import math
+import random
+from dataclasses import dataclass
+
+import pynmea2
+
+from ..estimation.geodesy import LocalFrame
+from ..messages import FixQuality, Pose
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    quality: FixQuality
+    hdop: float
+    wander_sigma: float  # steady-state σ of the correlated error (Gauss-Markov), m
+    wander_tau: float  # its correlation time, s
+    white_sigma: float  # per-fix noise, m
+    speed_sigma: float  # Doppler speed noise, m/s
+
+
+MODELS = {
+    "perfect": ErrorModel(FixQuality.RTK_FIXED, 0.7, 0.0, 1.0, 0.0, 0.0),
+    "rtk_fixed": ErrorModel(FixQuality.RTK_FIXED, 0.8, 0.005, 60.0, 0.015, 0.02),
+    "rtk_float": ErrorModel(FixQuality.RTK_FLOAT, 0.9, 0.15, 60.0, 0.05, 0.03),
+    "dgps": ErrorModel(FixQuality.DGPS, 1.0, 0.4, 120.0, 0.1, 0.05),
+    "standalone": ErrorModel(FixQuality.STANDALONE, 1.3, 1.5, 240.0, 0.3, 0.08),
+}
+
+
+def _nmea_angle(value: float, degree_digits: int) -> tuple[str, bool]:
+    negative = value < 0
+    value = abs(value)
+    degrees = int(value)
+    minutes = (value - degrees) * 60.0
+    return f"{degrees:0{degree_digits}d}{minutes:010.7f}", negative
+
+
+class SimGps:
+    def __init__(self, frame: LocalFrame, model: str, rate_hz: float, port, rng: random.Random,
+                 antenna_xy: tuple[float, float] = (0.0, 0.0), start_utc: datetime.datetime | None = None):
+        self.frame = frame
+        self.model = MODELS[model]
+        self.period = 1.0 / rate_hz
+        self.port = port
+        self.rng = rng
+        self.antenna = antenna_xy
+        self.start_utc = start_utc or datetime.datetime(2026, 6, 1, 10, 0, 0, tzinfo=datetime.timezone.utc)
+        self.wander = [0.0, 0.0]
+        self.offset = [0.0, 0.0]  # injected jump
+        self.dropout_until = -1.0
+        self.corruption_rate = 0.0
+        self.quality_override: FixQuality | None = None
+        self._next = 0.0
+        self._last = None
+        self.raw_errors: list[tuple[float, float, float]] = []  # (t, ex, ey) of each fix sent, for RMSE
+
+    def tick(self, now: float, pose: Pose, speed: float) -> None:
+        if now + 1e-9 < self._next:
+            return
+        dt = self.period if self._last is None else now - self._last
+        self._last = now
+        self._next = now + self.period
+        m = self.model
+        if m.wander_sigma > 0:
+            phi = math.exp(-dt / m.wander_tau)
+            kick = m.wander_sigma * math.sqrt(1.0 - phi * phi)
+            self.wander = [phi * w + self.rng.gauss(0.0, kick) for w in self.wander]
+        if now < self.dropout_until:
+            return
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        ax = pose.x + c * self.antenna[0] - s * self.antenna[1]
+        ay = pose.y + s * self.antenna[0] + c * self.antenna[1]
+        ex = self.wander[0] + self.rng.gauss(0.0, m.white_sigma) + self.offset[0]
+        ey = self.wander[1] + self.rng.gauss(0.0, m.white_sigma) + self.offset[1]
+        self.raw_errors.append((now, ex, ey))
+        lat, lon = self.frame.to_geodetic(ax + ex, ay + ey)
+        utc = self.start_utc + datetime.timedelta(seconds=now)
+        text = self._gga(utc, lat, lon) + self._rmc(utc, lat, lon, speed, pose.yaw)
+        data = text.encode("ascii")
+        if self.corruption_rate:
+            data = self._corrupt(data)
+        self.port.write(data)
+
+    def _gga(self, utc, lat, lon) -> str:
+        lat_text, south = _nmea_angle(lat, 2)
+        lon_text, west = _nmea_angle(lon, 3)
+        quality = self.quality_override or self.model.quality
+        fields = (utc.strftime("%H%M%S.%f")[:9], lat_text, "S" if south else "N", lon_text, "W" if west else "E",
+                  str(int(quality)), "12", f"{self.model.hdop:.1f}", "90.0", "M", "40.0", "M", "", "")
+        return str(pynmea2.GGA("GP", "GGA", fields)) + "\r\n"
+
+    def _rmc(self, utc, lat, lon, speed, yaw) -> str:
+        lat_text, south = _nmea_angle(lat, 2)
+        lon_text, west = _nmea_angle(lon, 3)
+        measured = max(0.0, speed + self.rng.gauss(0.0, self.model.speed_sigma))
+        course_noise = self.model.speed_sigma / max(abs(speed), 0.05)
+        heading = yaw if speed >= 0 else yaw + math.pi
+        course = (90.0 - math.degrees(heading + self.rng.gauss(0.0, course_noise))) % 360.0
+        fields = (utc.strftime("%H%M%S.%f")[:9], "A", lat_text, "S" if south else "N", lon_text, "W" if west else "E",
+                  f"{measured / 0.514444:.3f}", f"{course:.2f}", utc.strftime("%d%m%y"), "", "", "A")
+        return str(pynmea2.RMC("GP", "RMC", fields)) + "\r\n"
+
+    def _corrupt(self, data: bytes) -> bytes:
+        out = bytearray(data)
+        for i in range(len(out)):
+            if self.rng.random() < self.corruption_rate:
+                out[i] = self.rng.randrange(256)
+        return bytes(out)
