@@ -123,6 +123,29 @@ class SimMotorConfig:
 
 
 @dataclass(frozen=True)
+class GpsConfig:
+    device: str = "sim"  # pyserial URL or DEVICE[@BAUD]; "sim" for the simulated receiver
+    allow_missing_checksum: bool = False
+    max_hdop: float = 20.0
+    lever_arm_m: list[float] = field(default_factory=lambda: [0.0, 0.0])  # antenna: forward, left
+
+    def validate(self):
+        if len(self.lever_arm_m) != 2:
+            return "lever_arm_m", "must be [forward, left] in metres"
+        if self.max_hdop <= 0:
+            return "max_hdop", "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    device: str = "sim"
+    mode: Literal["euler", "euler_rates"] = "euler_rates"
+    yaw_offset_deg: float = 0.0  # device x axis against the robot's forward axis, counter-clockwise
+    declination_deg: float = 0.0  # magnetic declination at the field, east positive
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     name: str
     geometry: Geometry
@@ -130,6 +153,8 @@ class RobotConfig:
     limits: Limits
     chamber: ChamberConfig
     sim: SimMotorConfig = field(default_factory=SimMotorConfig)
+    gps: GpsConfig = field(default_factory=GpsConfig)
+    imu: ImuConfig = field(default_factory=ImuConfig)
     source: Optional[str] = None  # set by load_robot, not read from the file
 
     @property

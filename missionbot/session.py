@@ -13,8 +13,15 @@ from .config import RobotConfig
 from .drivers.can_link import CanLink
 from .drivers.can_spec import CanSpec, open_bus, parse_can_spec
 from .drivers.canopen_drive import CanopenDrive
+from .drivers.gps_nmea import GpsReceiver, open_port
+from .drivers.imu_3dmgx3 import CMD_EULER, CMD_EULER_RATES, Imu3dmGx3, ImuMounting
+from .estimation.geodesy import LocalFrame
+from .estimation.localiser import Localiser
 from .messages import Pose
 from .runtime import Runtime
+from .scenario import Scenario
+
+DEFAULT_SIM_DATUM = (59.6650, 10.7790)  # where the simulated field lies when a mission has no datum
 
 logger = logging.getLogger(__name__)
 
@@ -28,6 +35,7 @@ class Session:
     link: CanLink
     drive: CanopenDrive
     sim: object | None = None  # missionbot.sim.robot.SimRobot when simulating
+    localiser: Localiser | None = None
     closers: list = field(default_factory=list)
 
     def close(self) -> None:
@@ -41,8 +49,17 @@ class Session:
 
 def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: bool = False, seed: int = 0,
                  can_log: str | Path | None = None, start: Pose | None = None, slip: float = 0.0,
-                 keep_stats: bool = False) -> Session:
+                 keep_stats: bool = False, scenario: Scenario | None = None, frame: LocalFrame | None = None,
+                 sensors: bool = False, gps_device: str | None = None, imu_device: str | None = None) -> Session:
+    """``sensors``: also open the GPS and IMU (simulated where their device is "sim") and the
+    localiser; ``frame``: the mission's local frame (else the simulated field's, or the first fix)."""
     spec = parse_can_spec(can_spec or robot.can.spec)
+    scenario = scenario or Scenario()
+    if start is None:
+        from .mission import compass_deg_to_yaw
+
+        start = Pose(scenario.start.x, scenario.start.y, compass_deg_to_yaw(scenario.start.heading_deg))
+    slip = slip or scenario.wheels.slip
     sim = None
     if spec.is_sim:
         from .sim.robot import PHYSICS_RATE_HZ, SimRobot
@@ -63,4 +80,42 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
         writer = can.Logger(str(can_log))
         link.taps.append(writer.on_message_received)
         session.closers.append(writer.stop)
+    if sensors:
+        _open_sensors(session, scenario, frame, gps_device or robot.gps.device, imu_device or robot.imu.device)
     return session
+
+
+def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None, gps_device: str,
+                  imu_device: str) -> None:
+    import math
+
+    robot, sim = session.robot, session.sim
+    if "sim" in (gps_device, imu_device) and sim is None:
+        raise ValueError("a 'sim' GPS or IMU needs the simulated robot (--can sim); give --gps/--imu devices")
+    if frame is None and sim is not None:
+        frame = LocalFrame(*DEFAULT_SIM_DATUM)
+    if gps_device == "sim":
+        import serial
+
+        from .sim.gps import SimGps
+
+        gps_port = serial.serial_for_url("loop://", timeout=0)  # the receiver only talks
+        sim.gps = SimGps(frame, scenario.gps.model, scenario.gps.rate_hz, gps_port, sim.sensor_rng(),
+                         tuple(robot.gps.lever_arm_m))
+    else:
+        gps_port = open_port(gps_device)
+    if imu_device == "sim":
+        from .sim.imu import SimImu
+        from .sim.serial_pair import serial_pair
+
+        imu_port, device_end = serial_pair()
+        sim.imu = SimImu(device_end, scenario.imu.rate_hz, sim.sensor_rng(), scenario.imu.compass_offset_deg)
+    else:
+        imu_port = open_port(imu_device)
+    gps = GpsReceiver(gps_port, frame, allow_missing_checksum=robot.gps.allow_missing_checksum,
+                      max_hdop=robot.gps.max_hdop)
+    mounting = ImuMounting(math.radians(robot.imu.yaw_offset_deg), math.radians(robot.imu.declination_deg))
+    imu = Imu3dmGx3(imu_port, mounting, CMD_EULER if robot.imu.mode == "euler" else CMD_EULER_RATES)
+    imu.start()
+    session.localiser = Localiser(robot, gps, imu, session.drive)
+    session.closers.append(imu.stop)

@@ -28,3 +28,13 @@ chamber:
   output: 2
   travel_s: 4.0
   timeout_s: 10.0
+gps:
+  device: sim                # e.g. /dev/ttyUSB0@115200 (Septentrio PolaRx2), socket://127.0.0.1:5017
+  allow_missing_checksum: false
+  max_hdop: 20.0
+  lever_arm_m: [0.0, 0.0]    # antenna position, forward and left of the axle centre
+imu:
+  device: sim                # e.g. /dev/ttyUSB1@115200 (3DM-GX3-25)
+  mode: euler_rates
+  yaw_offset_deg: 0.0
+  declination_deg: 0.0

@@ -56,6 +56,7 @@ class GpsReceiver:
         self.parser = NmeaParser(self.counts, allow_missing_checksum=allow_missing_checksum, max_hdop=max_hdop)
         self.health = GpsHealth()
         self.read_errors = 0
+        self._clock_offset: float | None = None  # loop time − receiver UTC, least seen (least latency)
 
     def _read(self) -> bytes:
         try:
@@ -90,10 +91,23 @@ class GpsReceiver:
             self.frame = LocalFrame(p.lat, p.lon)
             logger.info("GPS datum from the first good fix: %.7f, %.7f", p.lat, p.lon)
         x, y = self.frame.to_local(p.lat, p.lon)
+        fix_time = self._fix_time(p.utc, now)
         self.health.last_fix_t = now
         self.health.last_quality = p.quality
-        return GpsFix(now, p.utc, p.talker, p.quality, p.satellites, p.hdop, p.lat, p.lon, p.altitude, x, y,
+        return GpsFix(fix_time, p.utc, p.talker, p.quality, p.satellites, p.hdop, p.lat, p.lon, p.altitude, x, y,
                       fix_sigma(p.quality, p.hdop))
+
+    def _fix_time(self, utc: str, now: float) -> float:
+        """The loop time the fix was taken: receiver UTC mapped onto the loop clock by the
+        smallest offset seen, so a fix read late (serial, tick phase) is known to be old."""
+        try:
+            seconds = int(utc[0:2]) * 3600 + int(utc[2:4]) * 60 + float(utc[4:])
+        except (ValueError, IndexError):
+            return now
+        offset = now - seconds
+        if self._clock_offset is None or offset < self._clock_offset or offset - self._clock_offset > 1.0:
+            self._clock_offset = offset  # first fix, less latency, or the clocks jumped (midnight, restart)
+        return min(now, seconds + self._clock_offset)
 
     @property
     def rejected(self) -> int:

@@ -29,7 +29,7 @@ MODELS = {
     "rtk_fixed": ErrorModel(FixQuality.RTK_FIXED, 0.8, 0.005, 60.0, 0.015, 0.02),
     "rtk_float": ErrorModel(FixQuality.RTK_FLOAT, 0.9, 0.15, 60.0, 0.05, 0.03),
     "dgps": ErrorModel(FixQuality.DGPS, 1.0, 0.4, 120.0, 0.1, 0.05),
-    "standalone": ErrorModel(FixQuality.STANDALONE, 1.3, 1.5, 240.0, 0.3, 0.08),
+    "standalone": ErrorModel(FixQuality.STANDALONE, 1.3, 1.5, 30.0, 0.4, 0.08),
 }
 
 

@@ -31,6 +31,11 @@ class SimRobot:
             self.hub.attach_device(self.controllers[side].on_frame)
         self._last = clock_now()
         self._powered = False
+        self.gps = None  # SimGps, attached by the session when the GPS is simulated
+        self.imu = None  # SimImu
+
+    def sensor_rng(self) -> random.Random:
+        return random.Random(self.rng.randrange(1 << 30))
 
     def adapter(self) -> SimAdapter:
         """A new CAN adapter onto the simulated bus (what a USB-CAN dongle is to the real one)."""
@@ -56,6 +61,10 @@ class SimRobot:
         right = self.controllers[Side.RIGHT]
         self.world.step(self.robot.can.left.motor_direction * left.drive.wheel_speed,
                         self.robot.can.right.motor_direction * right.drive.wheel_speed, dt)
+        if self.gps is not None:
+            self.gps.tick(now, self.world.pose, self.world.v)
+        if self.imu is not None:
+            self.imu.tick(now, self.world.pose, self.world.omega)
 
     @property
     def true_pose(self) -> Pose:

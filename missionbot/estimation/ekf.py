@@ -1,0 +1,321 @@
+"""The pose estimator: an EKF (filterpy) over wheel odometry, gyro, compass and GPS, that learns a
+heading-dependent compass offset online.
+
+State: x, y, yaw, v, ω, gyro bias, and five Fourier coefficients of the compass offset
+(c0 + a1·cos ψ + b1·sin ψ + a2·cos 2ψ + b2·sin 2ψ). GPS positions and course tie the heading to
+the track while driving; the compass measurement model carries the offset, so the coefficients
+are learned wherever the robot has driven, and the heading stays right when it stands still."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from ..messages import FixQuality, GpsFix, GpsVelocity, ImuReading, Pose
+from .odometry import OdometryReading
+
+logger = logging.getLogger(__name__)
+
+IX, IY, IYAW, IV, IW, IBG, IC0, IA1, IB1, IA2, IB2 = range(11)
+# Standalone and differential fixes wander slowly: their errors are correlated over tens of
+# seconds. Treating each fix as independent would make the filter follow the wander, so the
+# update weight is spread over the correlation time; a fix-to-fix step larger than the receiver's
+# short-term noise is a jump.
+GPS_CORRELATION_S = {FixQuality.STANDALONE: 30.0, FixQuality.DGPS: 30.0, FixQuality.PPS: 30.0,
+                     FixQuality.RTK_FLOAT: 10.0, FixQuality.RTK_FIXED: 0.0, FixQuality.DEAD_RECKONING: 30.0}
+GPS_STEP_SIGMA = {FixQuality.STANDALONE: 0.5, FixQuality.DGPS: 0.2, FixQuality.PPS: 0.5,
+                  FixQuality.RTK_FLOAT: 0.1, FixQuality.RTK_FIXED: 0.03, FixQuality.DEAD_RECKONING: 1.0}
+STEP_GATE_SIGMAS = 5.0
+N = 11
+CHI2_1DOF = 10.83  # 99.9 %
+CHI2_2DOF = 13.82
+
+
+def wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    lever_arm: tuple[float, float] = (0.0, 0.0)  # GPS antenna in the body frame, m (forward, left)
+    pos_noise_per_m: float = 0.03  # σ of x, y gained per √metre driven
+    yaw_noise_per_rad: float = 0.02  # σ of yaw per √radian turned
+    yaw_noise_per_m: float = 0.003  # σ of yaw per √metre driven
+    accel_noise: float = 1.0  # m/s² (v random walk)
+    yaw_accel_noise: float = 1.5  # rad/s²
+    gyro_sigma: float = 0.01  # rad/s
+    gyro_bias_walk: float = 1e-4  # rad/s per √s
+    compass_sigma: float = math.radians(1.5)
+    offset_walk: float = math.radians(0.01)  # per √s: the offset is a property of the robot
+    offset_prior: float = math.radians(4.0)  # σ of each coefficient before learning
+    course_sigma_floor: float = math.radians(2.0)
+    course_min_speed: float = 0.4  # m/s
+    course_max_yaw_rate: float = 0.1  # rad/s: course is the heading only while driving straight
+    shift_accept_s: float = 5.0  # a lasting GPS shift is accepted after this long
+    shift_accept_after_quality_change_s: float = 1.5
+    max_position_sigma: float = 0.5  # health: beyond this, localisation is not good enough
+    max_gps_age_s: float = 3.0
+
+
+@dataclass
+class EstimatorHealth:
+    initialised: bool = False
+    position_sigma: float = float("inf")
+    yaw_sigma: float = float("inf")
+    time_since_gps: float = float("inf")
+    gps_accepted: int = 0
+    gps_rejected: int = 0
+    compass_accepted: int = 0
+    compass_rejected: int = 0
+    shifts_accepted: int = 0
+    healthy: bool = False
+
+
+@dataclass
+class _RejectRun:
+    start: float
+    innovations: list = field(default_factory=list)
+
+
+class PoseEstimator:
+    def __init__(self, cfg: EstimatorConfig = EstimatorConfig()):
+        self.cfg = cfg
+        self.kf = ExtendedKalmanFilter(dim_x=N, dim_z=2)
+        self.kf.x = np.zeros((N, 1))
+        self.t: float | None = None
+        self.health = EstimatorHealth()
+        self._last_compass: ImuReading | None = None
+        self._last_gps_t: float | None = None
+        self._last_quality: FixQuality | None = None
+        self._quality_changed_at = -1e9
+        self._reject_run: _RejectRun | None = None
+        self._last_fix_t: float | None = None
+        self._last_innovation: np.ndarray | None = None
+        self._last_accepted_quality: FixQuality | None = None
+        self._eye = np.eye(N)
+
+    # -- state access ------------------------------------------------------------------------
+    @property
+    def initialised(self) -> bool:
+        return self.health.initialised
+
+    @property
+    def pose(self) -> Pose:
+        x = self.kf.x
+        return Pose(float(x[IX, 0]), float(x[IY, 0]), wrap(float(x[IYAW, 0])))
+
+    @property
+    def velocity(self) -> tuple[float, float]:
+        return float(self.kf.x[IV, 0]), float(self.kf.x[IW, 0])
+
+    def compass_offset(self, yaw: float) -> float:
+        c = self.kf.x[IC0:IB2 + 1, 0]
+        return float(c[0] + c[1] * math.cos(yaw) + c[2] * math.sin(yaw) + c[3] * math.cos(2 * yaw)
+                     + c[4] * math.sin(2 * yaw))
+
+    # -- initialisation ----------------------------------------------------------------------
+    def _initialise(self, fix: GpsFix) -> None:
+        yaw = self._last_compass.yaw if self._last_compass is not None else 0.0
+        x = np.zeros((N, 1))
+        x[IX, 0], x[IY, 0], x[IYAW, 0] = fix.x, fix.y, yaw
+        lx, ly = self.cfg.lever_arm
+        x[IX, 0] -= math.cos(yaw) * lx - math.sin(yaw) * ly
+        x[IY, 0] -= math.sin(yaw) * lx + math.cos(yaw) * ly
+        self.kf.x = x
+        p = np.zeros(N)
+        p[IX] = p[IY] = fix.sigma ** 2
+        p[IYAW] = math.radians(10.0 if self._last_compass is not None else 180.0) ** 2
+        p[IV], p[IW], p[IBG] = 0.1 ** 2, 0.1 ** 2, 0.01 ** 2
+        p[IC0:IB2 + 1] = self.cfg.offset_prior ** 2
+        self.kf.P = np.diag(p)
+        self.t = fix.t
+        self.health.initialised = True
+        self._last_gps_t = fix.t
+        self._last_quality = fix.quality
+        logger.info("estimator initialised at %.2f, %.2f, yaw %.1f°", fix.x, fix.y, math.degrees(yaw))
+
+    # -- prediction ----------------------------------------------------------------------------
+    def predict(self, t: float) -> None:
+        if not self.initialised or self.t is None or t <= self.t:
+            return
+        dt = t - self.t
+        self.t = t
+        x = self.kf.x
+        yaw, v, w = x[IYAW, 0], x[IV, 0], x[IW, 0]
+        c, s = math.cos(yaw), math.sin(yaw)
+        F = self._eye.copy()
+        F[IX, IYAW], F[IX, IV] = -v * s * dt, c * dt
+        F[IY, IYAW], F[IY, IV] = v * c * dt, s * dt
+        F[IYAW, IW] = dt
+        cfg = self.cfg
+        dist, turn = abs(v) * dt, abs(w) * dt
+        q = np.zeros(N)
+        q[IX] = q[IY] = cfg.pos_noise_per_m ** 2 * dist + 1e-10  # random walks in distance, not time
+        q[IYAW] = cfg.yaw_noise_per_rad ** 2 * turn + cfg.yaw_noise_per_m ** 2 * dist + 1e-10
+        q[IV] = (cfg.accel_noise * dt) ** 2
+        q[IW] = (cfg.yaw_accel_noise * dt) ** 2
+        q[IBG] = cfg.gyro_bias_walk ** 2 * dt
+        q[IC0:IB2 + 1] = cfg.offset_walk ** 2 * dt
+        x = x.copy()
+        x[IX, 0] += v * c * dt
+        x[IY, 0] += v * s * dt
+        x[IYAW, 0] = wrap(yaw + w * dt)
+        self.kf.x = x
+        self.kf.P = F @ self.kf.P @ F.T + np.diag(q)
+
+    # -- updates -------------------------------------------------------------------------------
+    def _update(self, z: np.ndarray, H: np.ndarray, hx: np.ndarray, R: np.ndarray, gate: float | None,
+                angle_rows: tuple[int, ...] = (), gate_R: np.ndarray | None = None) -> tuple[bool, np.ndarray]:
+        y = z - hx
+        for row in angle_rows:
+            y[row, 0] = wrap(y[row, 0])
+        if gate is not None:
+            S = H @ self.kf.P @ H.T + (R if gate_R is None else gate_R)
+            if float((y.T @ np.linalg.solve(S, y))[0, 0]) > gate:
+                return False, y
+
+        def residual(a, b):
+            r = a - b
+            for row in angle_rows:
+                r[row, 0] = wrap(r[row, 0])
+            return r
+
+        self.kf.update(z, lambda _x: H, lambda _x: hx, R=R, residual=residual)
+        self.kf.x[IYAW, 0] = wrap(self.kf.x[IYAW, 0])
+        return True, y
+
+    def update_odometry(self, odo: OdometryReading) -> None:
+        if not self.initialised:
+            return
+        self.predict(odo.t)
+        H = np.zeros((2, N))
+        H[0, IV] = H[1, IW] = 1.0
+        z = np.array([[odo.v], [odo.omega]])
+        self._update(z, H, self.kf.x[[IV, IW]], np.diag([odo.var_v, odo.var_omega]), None)
+
+    def update_imu(self, reading: ImuReading) -> None:
+        self._last_compass = reading
+        if not self.initialised:
+            return
+        self.predict(reading.t)
+        x = self.kf.x
+        H = np.zeros((1, N))
+        H[0, IW] = H[0, IBG] = 1.0
+        self._update(np.array([[reading.yaw_rate]]), H, np.array([[x[IW, 0] + x[IBG, 0]]]),
+                     np.array([[self.cfg.gyro_sigma ** 2]]), CHI2_1DOF)
+        x = self.kf.x
+        yaw = x[IYAW, 0]
+        c1, s1, c2, s2 = math.cos(yaw), math.sin(yaw), math.cos(2 * yaw), math.sin(2 * yaw)
+        coeff = x[IC0:IB2 + 1, 0]
+        H = np.zeros((1, N))
+        H[0, IYAW] = 1.0 - coeff[1] * s1 + coeff[2] * c1 - 2 * coeff[3] * s2 + 2 * coeff[4] * c2
+        H[0, IC0:IB2 + 1] = [1.0, c1, s1, c2, s2]
+        hx = np.array([[yaw + self.compass_offset(yaw)]])
+        ok, _ = self._update(np.array([[reading.yaw]]), H, hx, np.array([[self.cfg.compass_sigma ** 2]]),
+                             CHI2_1DOF, angle_rows=(0,))
+        if ok:
+            self.health.compass_accepted += 1
+        else:
+            self.health.compass_rejected += 1
+
+    def update_gps(self, fix: GpsFix) -> bool:
+        if not self.initialised:
+            self._initialise(fix)
+            self.health.gps_accepted += 1
+            return True
+        self.predict(fix.t)  # no-op when the fix is older than the filter
+        if fix.quality != self._last_quality:
+            self._quality_changed_at = fix.t
+            self._last_quality = fix.quality
+        x = self.kf.x
+        yaw = x[IYAW, 0]
+        lx, ly = self.cfg.lever_arm
+        c, s = math.cos(yaw), math.sin(yaw)
+        hx = np.array([[x[IX, 0] + c * lx - s * ly], [x[IY, 0] + s * lx + c * ly]])
+        H = np.zeros((2, N))
+        H[0, IX] = H[1, IY] = 1.0
+        H[0, IYAW] = -s * lx - c * ly
+        H[1, IYAW] = c * lx - s * ly
+        gate_R = np.eye(2) * fix.sigma ** 2
+        z = np.array([[fix.x], [fix.y]])
+        lag = self.t - fix.t
+        if lag > 0:  # the fix is older than the filter: carry it forward along the motion
+            v = x[IV, 0]
+            z += np.array([[v * c * lag], [v * s * lag]])
+            gate_R += np.eye(2) * (0.05 * lag) ** 2
+        interval = fix.t - self._last_fix_t if self._last_fix_t is not None else 0.2
+        self._last_fix_t = fix.t
+        correlation = GPS_CORRELATION_S.get(fix.quality, 30.0)
+        R = gate_R * (1.0 + 2.0 * correlation / max(interval, 0.05))
+        innovation = z - hx
+        step_limit = STEP_GATE_SIGMAS * GPS_STEP_SIGMA.get(fix.quality, 1.0) + 0.05 * lag
+        jumped = (self._last_innovation is not None and fix.quality == self._last_accepted_quality
+                  and float(np.hypot(*(innovation - self._last_innovation)[:, 0])) > step_limit)
+        ok = False
+        if not jumped:
+            ok, innovation = self._update(z, H, hx, R, CHI2_2DOF, gate_R=gate_R)
+        if ok:
+            self._last_innovation = innovation
+            self._last_accepted_quality = fix.quality
+            self._reject_run = None
+            self._last_gps_t = fix.t
+            self.health.gps_accepted += 1
+            return True
+        self.health.gps_rejected += 1
+        self._consider_shift(fix, innovation)
+        return False
+
+    def _consider_shift(self, fix: GpsFix, innovation: np.ndarray) -> None:
+        """A shift that lasts (and agrees with itself) is the new truth: after a bounded time the
+        position is re-anchored on the GPS. A short jump never gets that far."""
+        run = self._reject_run
+        if run is None:
+            run = self._reject_run = _RejectRun(fix.t)
+        run.innovations.append(innovation[:, 0].copy())
+        recent_change = fix.t - self._quality_changed_at < self.cfg.shift_accept_s
+        wait = self.cfg.shift_accept_after_quality_change_s if recent_change else self.cfg.shift_accept_s
+        if fix.t - run.start < wait or len(run.innovations) < 3:
+            return
+        tail = np.array(run.innovations[-5:])
+        spread = float(np.max(np.std(tail, axis=0)))
+        if spread > 3.0 * max(fix.sigma, 0.05):
+            return  # the fixes disagree with each other too: keep waiting
+        shift = tail.mean(axis=0)
+        self.kf.x[IX, 0] += shift[0]
+        self.kf.x[IY, 0] += shift[1]
+        self.kf.P[IX, IX] += fix.sigma ** 2 + spread ** 2
+        self.kf.P[IY, IY] += fix.sigma ** 2 + spread ** 2
+        self._reject_run = None
+        self._last_innovation = None
+        self._last_gps_t = fix.t
+        self.health.shifts_accepted += 1
+        logger.info("GPS shift of %.2f m accepted after %.1f s", float(np.hypot(*shift)), fix.t - run.start)
+
+    def update_course(self, velocity: GpsVelocity) -> None:
+        if not self.initialised or velocity.course is None:
+            return
+        v, w = self.velocity
+        if abs(v) < self.cfg.course_min_speed or abs(w) > self.cfg.course_max_yaw_rate:
+            return
+        self.predict(velocity.t)
+        H = np.zeros((1, N))
+        H[0, IYAW] = 1.0
+        course = velocity.course if v >= 0 else wrap(velocity.course + math.pi)
+        sigma = max(self.cfg.course_sigma_floor, 0.05 / max(velocity.speed, 0.1))
+        self._update(np.array([[course]]), H, np.array([[self.kf.x[IYAW, 0]]]), np.array([[sigma ** 2]]),
+                     CHI2_1DOF, angle_rows=(0,))
+
+    def refresh_health(self, now: float) -> EstimatorHealth:
+        h = self.health
+        if not self.initialised:
+            h.healthy = False
+            return h
+        P = self.kf.P
+        h.position_sigma = math.sqrt(max(P[IX, IX], P[IY, IY]))
+        h.yaw_sigma = math.sqrt(P[IYAW, IYAW])
+        h.time_since_gps = now - self._last_gps_t if self._last_gps_t is not None else float("inf")
+        h.healthy = h.position_sigma <= self.cfg.max_position_sigma and h.time_since_gps <= self.cfg.max_gps_age_s
+        return h

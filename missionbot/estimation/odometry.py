@@ -1,0 +1,30 @@
+"""Wheel odometry from the controllers' velocity feedback, with slip-aware covariance."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..config import Geometry
+from ..messages import WheelFeedback
+
+SPEED_NOISE = 0.01  # m/s floor (quantisation of the rpm feedback)
+SLIP_FRACTION = 0.03  # 1-σ of the rim speed lost to slip on soil
+
+
+@dataclass(frozen=True)
+class OdometryReading:
+    t: float
+    v: float
+    omega: float
+    var_v: float
+    var_omega: float
+
+
+def odometry(left: WheelFeedback, right: WheelFeedback, geometry: Geometry, slip: float = SLIP_FRACTION,
+             t: float | None = None) -> OdometryReading:
+    """(v, ω) of the body from both wheels; each wheel's variance grows with its speed (slip)."""
+    v = (left.wheel_speed + right.wheel_speed) / 2.0
+    omega = (right.wheel_speed - left.wheel_speed) / geometry.wheel_separation_m
+    var_l = SPEED_NOISE ** 2 + (slip * left.wheel_speed) ** 2
+    var_r = SPEED_NOISE ** 2 + (slip * right.wheel_speed) ** 2
+    return OdometryReading(t if t is not None else max(left.t, right.t), v, omega, (var_l + var_r) / 4.0,
+                           (var_l + var_r) / geometry.wheel_separation_m ** 2)
