@@ -51,6 +51,7 @@ class EstimatorConfig:
     compass_sigma: float = math.radians(1.5)
     offset_walk: float = math.radians(0.01)  # per √s: the offset is a property of the robot
     offset_prior: float = math.radians(4.0)  # σ of each coefficient before learning
+    learn_compass_offset: bool = True  # False: trust the compass as it reads (offsets stay at 0)
     course_sigma_floor: float = math.radians(2.0)
     course_min_speed: float = 0.4  # m/s
     course_max_yaw_rate: float = 0.1  # rad/s: course is the heading only while driving straight
@@ -97,6 +98,11 @@ class PoseEstimator:
         self._last_accepted_quality: FixQuality | None = None
         self._eye = np.eye(N)
 
+    @property
+    def _offset_variance(self) -> float:
+        # zero variance makes the coefficients known constants: no gain ever reaches them
+        return self.cfg.offset_prior ** 2 if self.cfg.learn_compass_offset else 0.0
+
     # -- state access ------------------------------------------------------------------------
     @property
     def initialised(self) -> bool:
@@ -117,6 +123,18 @@ class PoseEstimator:
                      + c[4] * math.sin(2 * yaw))
 
     # -- initialisation ----------------------------------------------------------------------
+    def initialise_at(self, pose: Pose, t: float, sigma_xy: float, sigma_yaw: float,
+                      compass_offset: float = 0.0) -> None:
+        """Start from a known pose (a surveyed start, or a frame without GPS)."""
+        x = np.zeros((N, 1))
+        x[IX, 0], x[IY, 0], x[IYAW, 0], x[IC0, 0] = pose.x, pose.y, pose.yaw, compass_offset
+        p = np.full(N, self._offset_variance)
+        p[IX] = p[IY] = sigma_xy ** 2
+        p[IYAW] = sigma_yaw ** 2
+        p[IV], p[IW], p[IBG] = 0.1 ** 2, 0.1 ** 2, 0.01 ** 2
+        self.kf.x, self.kf.P, self.t = x, np.diag(p), t
+        self.health.initialised = True
+
     def _initialise(self, fix: GpsFix) -> None:
         yaw = self._last_compass.yaw if self._last_compass is not None else 0.0
         x = np.zeros((N, 1))
@@ -129,7 +147,7 @@ class PoseEstimator:
         p[IX] = p[IY] = fix.sigma ** 2
         p[IYAW] = math.radians(10.0 if self._last_compass is not None else 180.0) ** 2
         p[IV], p[IW], p[IBG] = 0.1 ** 2, 0.1 ** 2, 0.01 ** 2
-        p[IC0:IB2 + 1] = self.cfg.offset_prior ** 2
+        p[IC0:IB2 + 1] = self._offset_variance
         self.kf.P = np.diag(p)
         self.t = fix.t
         self.health.initialised = True
@@ -158,7 +176,7 @@ class PoseEstimator:
         q[IV] = (cfg.accel_noise * dt) ** 2
         q[IW] = (cfg.yaw_accel_noise * dt) ** 2
         q[IBG] = cfg.gyro_bias_walk ** 2 * dt
-        q[IC0:IB2 + 1] = cfg.offset_walk ** 2 * dt
+        q[IC0:IB2 + 1] = cfg.offset_walk ** 2 * dt if cfg.learn_compass_offset else 0.0
         x = x.copy()
         x[IX, 0] += v * c * dt
         x[IY, 0] += v * s * dt
