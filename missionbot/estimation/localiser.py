@@ -21,13 +21,14 @@ class LocaliserLog:
 
 
 class Localiser:
-    def __init__(self, robot: RobotConfig, gps, imu, drive, keep_log: bool = True):
+    def __init__(self, robot: RobotConfig, gps, imu, drive, keep_log: bool = True,
+                 learn_compass_offset: bool = True):
         self.robot = robot
         self.gps = gps
         self.imu = imu
         self.drive = drive
         lever = tuple(robot.gps.lever_arm_m)
-        self.ekf = PoseEstimator(EstimatorConfig(lever_arm=lever))
+        self.ekf = PoseEstimator(EstimatorConfig(lever_arm=lever, learn_compass_offset=learn_compass_offset))
         self.log = LocaliserLog() if keep_log else None
         self.last_imu: ImuReading | None = None
 

@@ -8,6 +8,7 @@ from ..messages import WheelFeedback
 
 SPEED_NOISE = 0.01  # m/s floor (quantisation of the rpm feedback)
 SLIP_FRACTION = 0.03  # 1-σ of the rim speed lost to slip on soil
+STATIONARY_VARIANCE = 1e-8  # both wheels at exactly 0 rpm: the robot stands (zero-velocity update)
 
 
 @dataclass(frozen=True)
@@ -24,6 +25,9 @@ def odometry(left: WheelFeedback, right: WheelFeedback, geometry: Geometry, slip
     """(v, ω) of the body from both wheels; each wheel's variance grows with its speed (slip)."""
     v = (left.wheel_speed + right.wheel_speed) / 2.0
     omega = (right.wheel_speed - left.wheel_speed) / geometry.wheel_separation_m
+    if left.motor_rpm == 0.0 and right.motor_rpm == 0.0:
+        t = t if t is not None else max(left.t, right.t)
+        return OdometryReading(t, 0.0, 0.0, STATIONARY_VARIANCE, STATIONARY_VARIANCE)
     var_l = SPEED_NOISE ** 2 + (slip * left.wheel_speed) ** 2
     var_r = SPEED_NOISE ** 2 + (slip * right.wheel_speed) ** 2
     return OdometryReading(t if t is not None else max(left.t, right.t), v, omega, (var_l + var_r) / 4.0,
