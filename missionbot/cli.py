@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import cli_can
+from . import cli_can, cli_sensors
 from .config import load_robot
 from .drivers.can_spec import CanSpecError
 from .yamlsource import ConfigError
@@ -43,11 +43,13 @@ def _parser() -> argparse.ArgumentParser:
     simhw = sub.add_parser("sim-hw", help="the simulated robot as hardware on a pty (slcan)")
     simhw.add_argument("--robot", default=None)
     simhw.add_argument("--seed", type=int, default=0)
+    simhw.add_argument("--scenario", default=None, help="start pose and GPS/IMU error models")
 
     diagram = sub.add_parser("diagram", help="print a state machine as mermaid")
     diagram.add_argument("machine", choices=["node", "nmt", "mode", "mission"])
 
     cli_can.add_parser(sub)
+    cli_sensors.add_parsers(sub)
     return parser
 
 
@@ -106,8 +108,11 @@ def _cmd_validate(args) -> int:
 def _cmd_sim_hw(args) -> int:
     from .sim.hw import SimHardware
 
-    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True)
-    print(json.dumps({"can": hardware.can_spec}), flush=True)
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True, scenario=scenario)
+    print(json.dumps(hardware.devices), flush=True)
 
     def _stop(signum, frame):
         hardware.runtime.stop()
@@ -146,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_sim_hw(args)
         if args.command == "diagram":
             return _cmd_diagram(args)
+        if args.command == "gps":
+            return cli_sensors.gps_watch(args)
+        if args.command == "imu":
+            return cli_sensors.imu_watch(args)
         if args.command == "can":
             return cli_can.run(args, load_robot(args.robot))
     except ConfigError as exc:

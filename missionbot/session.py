@@ -21,8 +21,6 @@ from .messages import Pose
 from .runtime import Runtime
 from .scenario import Scenario
 
-DEFAULT_SIM_DATUM = (59.6650, 10.7790)  # where the simulated field lies when a mission has no datum
-
 logger = logging.getLogger(__name__)
 
 
@@ -93,7 +91,9 @@ def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None
     if "sim" in (gps_device, imu_device) and sim is None:
         raise ValueError("a 'sim' GPS or IMU needs the simulated robot (--can sim); give --gps/--imu devices")
     if frame is None and sim is not None:
-        frame = LocalFrame(*DEFAULT_SIM_DATUM)
+        from .sim.world import FIELD_DATUM
+
+        frame = LocalFrame(*FIELD_DATUM)
     if gps_device == "sim":
         import serial
 

@@ -6,9 +6,17 @@ import threading
 
 from ..clock import WallClock
 from ..config import RobotConfig
+from ..estimation.geodesy import LocalFrame
+from ..messages import Pose
+from ..mission import compass_deg_to_yaw
 from ..runtime import Runtime
+from ..scenario import Scenario
+from .gps import SimGps
+from .imu import SimImu
+from .pty_port import PtyPort
 from .robot import PHYSICS_RATE_HZ, SimRobot
 from .slcan_pty import SlcanPtyBridge
+from .world import FIELD_DATUM
 
 logger = logging.getLogger(__name__)
 
@@ -16,12 +24,21 @@ logger = logging.getLogger(__name__)
 class SimHardware:
     """A SimRobot stepped on the wall clock (in a thread of its own when ``background``)."""
 
-    def __init__(self, robot: RobotConfig, seed: int = 0, pty: bool = False):
+    def __init__(self, robot: RobotConfig, seed: int = 0, pty: bool = False, scenario: Scenario | None = None):
+        scenario = scenario or Scenario()
         self.clock = WallClock()
-        self.robot = SimRobot(robot, self.clock.now, seed=seed)
+        start = Pose(scenario.start.x, scenario.start.y, compass_deg_to_yaw(scenario.start.heading_deg))
+        self.robot = SimRobot(robot, self.clock.now, seed=seed, start=start, slip=scenario.wheels.slip)
         self.runtime = Runtime(self.clock)
         self.runtime.add("sim", PHYSICS_RATE_HZ, self._tick)
         self.bridge = SlcanPtyBridge(self.robot.hub).start() if pty else None
+        self.ports: dict[str, PtyPort] = {}
+        if pty:
+            self.ports = {"gps": PtyPort(), "imu": PtyPort()}
+            self.robot.gps = SimGps(LocalFrame(*FIELD_DATUM), scenario.gps.model, scenario.gps.rate_hz,
+                                    self.ports["gps"], self.robot.sensor_rng(), tuple(robot.gps.lever_arm_m))
+            self.robot.imu = SimImu(self.ports["imu"], scenario.imu.rate_hz, self.robot.sensor_rng(),
+                                    scenario.imu.compass_offset_deg)
         self._thread: threading.Thread | None = None
 
     def _tick(self, now: float) -> None:
@@ -31,6 +48,10 @@ class SimHardware:
     @property
     def can_spec(self) -> str | None:
         return f"slcan:{self.bridge.path}@500000" if self.bridge else None
+
+    @property
+    def devices(self) -> dict:
+        return {"can": self.can_spec, **{name: port.path for name, port in self.ports.items()}}
 
     def run_forever(self) -> None:
         self.runtime.run()
@@ -46,3 +67,5 @@ class SimHardware:
             self._thread.join(timeout=1.0)
         if self.bridge is not None:
             self.bridge.stop()
+        for port in self.ports.values():
+            port.close()

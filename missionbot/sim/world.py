@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 from ..config import Geometry
 from ..messages import Pose
 
+FIELD_DATUM = (59.6650, 10.7790)  # where the simulated field lies (WGS84) when a mission gives no datum
+
 
 @dataclass
 class World:
