@@ -109,12 +109,40 @@ def steps_for(mission: Mission, start: Pose) -> list[Step]:
             Step("hold", COMMAND_SETTLE_S)]
 
 
+def estimator_summary(session) -> dict:
+    """Estimate against truth (where the truth is known: a simulated run) and the gate counts."""
+    from .estimation.localiser import rmse
+
+    localiser = session.localiser
+    health = localiser.ekf.health
+    out = {"position_rmse_m": None, "heading_rmse_deg": None, "gps_raw_rmse_m": None,
+           "gps_accepted": health.gps_accepted, "gps_rejected": health.gps_rejected}
+    truth = getattr(session.sim, "truth_log", None)
+    if truth:
+        by_time = {round(t, 4): pose for t, pose in truth}
+        pos, head = [], []
+        for t, x, y, yaw in localiser.log.estimates:
+            pose = by_time.get(round(t, 4))
+            if pose is not None:
+                pos.append(math.hypot(x - pose.x, y - pose.y))
+                head.append(math.degrees(wrap(yaw - pose.yaw)))
+        out["position_rmse_m"] = _round(rmse(pos), 4)
+        out["heading_rmse_deg"] = _round(rmse(head), 3)
+    if session.sim is not None and session.sim.gps is not None:
+        out["gps_raw_rmse_m"] = _round(rmse([math.hypot(ex, ey) for _, ex, ey in session.sim.gps.raw_errors]), 4)
+    return out
+
+
+def _round(value, digits):
+    return None if value is None else round(value, digits)
+
+
 def run_scripted(mission: Mission, robot: RobotConfig, *, can_spec: str | None, seed: int, realtime: bool,
                  scenario: Scenario | None, can_log: str | None, max_sim_s: float) -> dict:
     scenario = scenario or Scenario()
     start = Pose(scenario.start.x, scenario.start.y, compass_deg_to_yaw(scenario.start.heading_deg))
     session = open_session(robot, can_spec, realtime=realtime, seed=seed, can_log=can_log, start=start,
-                           slip=scenario.wheels.slip)
+                           slip=scenario.wheels.slip, scenario=scenario, sensors=True, frame=mission.frame)
     wall_start = time.monotonic()
     drive = session.drive
     injector = None
@@ -141,6 +169,7 @@ def run_scripted(mission: Mission, robot: RobotConfig, *, can_spec: str | None, 
     try:
         drive.bring_up(session.clock.now())
         behaviour.start(session.clock.now())
+        session.runtime.add("localiser", robot.can.command_rate_hz, session.localiser.tick)
         session.runtime.add("control", robot.can.command_rate_hz, control)
         session.runtime.run(until=lambda now: result["status"] is not Status.RUNNING, duration=max_sim_s)
         outcome = "completed" if result["status"] is Status.SUCCESS else "aborted"
@@ -156,8 +185,7 @@ def run_scripted(mission: Mission, robot: RobotConfig, *, can_spec: str | None, 
     return {
         "mission": mission.name, "seed": seed, "outcome": outcome,
         "sim_time_s": round(sim_time, 3), "wall_time_s": round(time.monotonic() - wall_start, 3),
-        "estimator": {"position_rmse_m": None, "heading_rmse_deg": None, "gps_raw_rmse_m": None,
-                      "gps_accepted": None, "gps_rejected": None},
+        "estimator": estimator_summary(session),
         "waypoints": [{"id": wp.id, "arrived": None, "measured": None, "time_s": None,
                        "park_error_est_m": None, "park_error_est_deg": None,
                        "park_error_true_m": None, "park_error_true_deg": None} for wp in mission.waypoints],

@@ -13,6 +13,7 @@ from .world import World
 logger = logging.getLogger(__name__)
 
 PHYSICS_RATE_HZ = 100.0
+TRUTH_RATE_HZ = 20.0
 
 
 class SimRobot:
@@ -31,6 +32,8 @@ class SimRobot:
             self.hub.attach_device(self.controllers[side].on_frame)
         self._last = clock_now()
         self._powered = False
+        self.truth_log: list = []  # (t, Pose) at TRUTH_RATE_HZ, for recordings and estimator figures
+        self._next_truth = 0.0
         self.gps = None  # SimGps, attached by the session when the GPS is simulated
         self.imu = None  # SimImu
 
@@ -61,6 +64,9 @@ class SimRobot:
         right = self.controllers[Side.RIGHT]
         self.world.step(self.robot.can.left.motor_direction * left.drive.wheel_speed,
                         self.robot.can.right.motor_direction * right.drive.wheel_speed, dt)
+        if now >= self._next_truth - 1e-9:
+            self._next_truth = now + 1.0 / TRUTH_RATE_HZ
+            self.truth_log.append((now, self.world.pose))
         if self.gps is not None:
             self.gps.tick(now, self.world.pose, self.world.v)
         if self.imu is not None:
