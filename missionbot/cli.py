@@ -30,6 +30,8 @@ def _parser() -> argparse.ArgumentParser:
     where.add_argument("--sim", action="store_true", help="the simulated robot (default)")
     where.add_argument("--hw", metavar="HW.yaml", help="a robot file for the real hardware")
     run.add_argument("--can", dest="can_spec", default=None, help="python-can spec, e.g. slcan:/dev/pts/3@500000")
+    run.add_argument("--gps", dest="gps_device", default=None, help="GPS device or URL (default: the robot's)")
+    run.add_argument("--imu", dest="imu_device", default=None, help="IMU device (default: the robot's)")
     run.add_argument("--seed", type=int, default=1)
     run.add_argument("--realtime", action="store_true", help="run the simulation on the wall clock")
     run.add_argument("--scenario", default=None)
@@ -62,7 +64,8 @@ def _cmd_run(args) -> int:
     mission = load_mission(args.mission)
     scenario = load_scenario(args.scenario) if args.scenario else None
     summary = run_scripted(mission, robot, can_spec=args.can_spec, seed=args.seed, realtime=args.realtime,
-                           scenario=scenario, can_log=args.can_log, max_sim_s=args.max_sim_s)
+                           scenario=scenario, can_log=args.can_log, max_sim_s=args.max_sim_s,
+                           gps_device=args.gps_device, imu_device=args.imu_device)
     text = json.dumps(summary, indent=2)
     if args.summary:
         Path(args.summary).parent.mkdir(parents=True, exist_ok=True)

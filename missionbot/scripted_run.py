@@ -138,11 +138,13 @@ def _round(value, digits):
 
 
 def run_scripted(mission: Mission, robot: RobotConfig, *, can_spec: str | None, seed: int, realtime: bool,
-                 scenario: Scenario | None, can_log: str | None, max_sim_s: float) -> dict:
+                 scenario: Scenario | None, can_log: str | None, max_sim_s: float, gps_device: str | None = None,
+                 imu_device: str | None = None) -> dict:
     scenario = scenario or Scenario()
     start = Pose(scenario.start.x, scenario.start.y, compass_deg_to_yaw(scenario.start.heading_deg))
     session = open_session(robot, can_spec, realtime=realtime, seed=seed, can_log=can_log, start=start,
-                           slip=scenario.wheels.slip, scenario=scenario, sensors=True, frame=mission.frame)
+                           slip=scenario.wheels.slip, scenario=scenario, sensors=True, frame=mission.frame,
+                           gps_device=gps_device, imu_device=imu_device)
     wall_start = time.monotonic()
     drive = session.drive
     injector = None
