@@ -1,0 +1,42 @@
+"""The lifecycle every behaviour follows (as in py_trees): start, tick → status, stop; never blocks."""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from ..messages import DriveCommand, Pose
+
+
+class Status(enum.Enum):
+    RUNNING = "running"
+    SUCCESS = "success"
+    FAILURE = "failure"
+
+
+@dataclass(frozen=True)
+class Goal:
+    pose: Pose
+    tolerance_m: float
+    tolerance_rad: float
+    speed: float
+    reverse: bool = False
+
+
+@dataclass
+class Output:
+    status: Status
+    command: DriveCommand
+    phase: str = ""
+
+
+def wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def along_and_across(pose: Pose, goal: Pose) -> tuple[float, float]:
+    """The robot's position in the goal's frame: along the goal heading (negative before the
+    finish line through the goal) and across it (left positive)."""
+    dx, dy = pose.x - goal.x, pose.y - goal.y
+    c, s = math.cos(goal.yaw), math.sin(goal.yaw)
+    return dx * c + dy * s, -dx * s + dy * c

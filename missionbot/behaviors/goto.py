@@ -1,0 +1,43 @@
+"""Go to a pose: the graceful approach, then precision parking (the two mission phases in one
+behaviour, for benchmarks and tests)."""
+from __future__ import annotations
+
+from ..messages import DriveCommand, Pose
+from .approach import ApproachConfig, GracefulApproach
+from .base import Goal, Output, Status
+from .graceful import MotionLimits
+from .park import ParkConfig, PrecisionPark
+
+
+class GracefulGoTo:
+    def __init__(self, goal: Goal, limits: MotionLimits, approach: ApproachConfig = ApproachConfig(),
+                 park: ParkConfig = ParkConfig()):
+        self.approach = GracefulApproach(goal, limits, approach)
+        self.park = PrecisionPark(goal, limits, park)
+        self.active = self.approach
+
+    @property
+    def max_abs_curvature(self) -> float:
+        return self.approach.max_abs_curvature
+
+    def start(self, now: float, pose: Pose) -> None:
+        self.approach.start(now, pose)
+
+    def tick(self, now: float, pose: Pose) -> Output:
+        out = self.active.tick(now, pose)
+        if self.active is self.approach and out.status is Status.SUCCESS:
+            self.active = self.park
+            self.park.start(now, pose, self.approach.previous)
+            out = self.park.tick(now, pose)
+        return out
+
+    def stop(self) -> None:
+        self.active.stop()
+
+
+def motion_limits(robot) -> MotionLimits:
+    lim = robot.limits
+    return MotionLimits(lim.max_speed_mps, lim.max_accel_mps2, lim.max_yaw_rate_rps, lim.max_yaw_accel_rps2)
+
+
+__all__ = ["GracefulGoTo", "motion_limits", "Goal", "DriveCommand"]
