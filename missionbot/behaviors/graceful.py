@@ -77,7 +77,9 @@ class MotionLimits:
 
 def limit(cmd: DriveCommand, previous: DriveCommand, dt: float, lim: MotionLimits) -> DriveCommand:
     """Apply speed, acceleration and yaw-rate limits by choosing the speed along the requested
-    curvature, so the path is never bent by a limit (only walked more slowly)."""
+    curvature, so the path is never bent by a limit (only walked more slowly). When the
+    curvature jumps so far that no speed satisfies both the acceleration and the yaw-acceleration
+    limit, the acceleration limit holds and ω follows the drive's own ramp."""
     dv, dw = lim.max_accel * dt, lim.max_yaw_accel * dt
     if abs(cmd.v) < 1e-6:  # turning on the spot: limit ω alone
         omega = max(-lim.max_yaw_rate, min(lim.max_yaw_rate, cmd.omega))
