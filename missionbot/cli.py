@@ -38,6 +38,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", default=None, help="write the run summary JSON here")
     run.add_argument("--can-log", default=None, help="write CAN traffic (.log candump, .asc, .blf)")
     run.add_argument("--max-sim-s", type=float, default=3600.0)
+    run.add_argument("--pad", dest="pad_script", default=None, help="scripted pad timeline (simulation)")
+    run.add_argument("--resume", action="store_true", help="continue this mission where the journal left it")
+    run.add_argument("--db", default="runs/missionbot.db", help="the robot's journal (SQLite)")
+    run.add_argument("--wait-for-pad", action="store_true", help="start in Idle; the pad's A starts the mission")
+    run.add_argument("--no-record", action="store_true", help="write no rerun recording")
 
     validate = sub.add_parser("validate", help="check mission, robot or scenario files")
     validate.add_argument("files", nargs="+")
@@ -57,23 +62,34 @@ def _parser() -> argparse.ArgumentParser:
 
 def _cmd_run(args) -> int:
     from .mission import load_mission
+    from .run import RunOptions, run_mission
     from .scenario import load_scenario
-    from .scripted_run import run_scripted
+    from .sim.pad import load_pad_script
 
     robot = load_robot(args.hw or args.robot)
     mission = load_mission(args.mission)
     scenario = load_scenario(args.scenario) if args.scenario else None
-    summary = run_scripted(mission, robot, can_spec=args.can_spec, seed=args.seed, realtime=args.realtime,
-                           scenario=scenario, can_log=args.can_log, max_sim_s=args.max_sim_s,
-                           gps_device=args.gps_device, imu_device=args.imu_device)
+    pad_script = load_pad_script(args.pad_script, robot.pad) if args.pad_script else None
+    opts = RunOptions(can_spec=args.can_spec, gps_device=args.gps_device, imu_device=args.imu_device,
+                      seed=args.seed, realtime=args.realtime, scenario=scenario, pad_script=pad_script,
+                      can_log=args.can_log, max_sim_s=args.max_sim_s, db=args.db, resume=args.resume,
+                      wait_for_pad=args.wait_for_pad)
+    summary = run_mission(mission, robot, opts)
     text = json.dumps(summary, indent=2)
     if args.summary:
         Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
         Path(args.summary).write_text(text + "\n")
     print(f"{summary['mission']}: {summary['outcome']} in {summary['sim_time_s']:.1f} s simulated "
           f"({summary['wall_time_s']:.2f} s wall), {len(summary['faults'])} faults")
-    if summary["scripted_drive"].get("error"):
-        print(f"error: {summary['scripted_drive']['error']}", file=sys.stderr)
+    for wp in summary["waypoints"]:
+        true = "" if wp["park_error_true_m"] is None else \
+            f", true {wp['park_error_true_m'] * 100:.1f} cm / {wp['park_error_true_deg']:.2f}°"
+        est = "" if wp["park_error_est_m"] is None else \
+            f"parked {wp['park_error_est_m'] * 100:.1f} cm / {wp['park_error_est_deg']:.2f}° (estimate){true}"
+        print(f"  {wp['id']}: {'arrived' if wp['arrived'] else 'not reached'}"
+              f"{', measured' if wp['measured'] else ''}  {est}")
+    if summary.get("error"):
+        print(f"error: {summary['error']}", file=sys.stderr)
     return EXIT_OK if summary["outcome"] == "completed" else EXIT_RUN_FAILED
 
 

@@ -146,6 +146,38 @@ class ImuConfig:
 
 
 @dataclass(frozen=True)
+class PadConfig:
+    """Xbox 360 pad on evdev, teleop_twist_joy conventions. Codes are evdev's (linux/input-event-codes.h)."""
+
+    device: str = "sim"  # /dev/input/eventN, or "sim" for the scripted simulated pad
+    buttons: dict[str, int] = field(default_factory=lambda: {
+        "a": 304, "b": 305, "x": 307, "y": 308, "lb": 310, "rb": 311, "back": 314, "start": 315})
+    axes: dict[str, int] = field(default_factory=lambda: {
+        "left_x": 0, "left_y": 1, "right_x": 3, "right_y": 4})
+    axis_range: int = 32767
+    dead_zone: float = 0.12
+    enable_button: str = "lb"
+    turbo_button: str = "rb"
+    linear_axis: str = "left_y"
+    angular_axis: str = "right_x"
+    linear_scale: float = 0.6  # m/s at full stick
+    angular_scale: float = 0.6  # rad/s
+    linear_turbo: float = 1.2
+    angular_turbo: float = 1.0
+
+    def validate(self):
+        for key in ("enable_button", "turbo_button"):
+            if getattr(self, key) not in self.buttons:
+                return key, f"names no button in buttons ({', '.join(self.buttons)})"
+        for key in ("linear_axis", "angular_axis"):
+            if getattr(self, key) not in self.axes:
+                return key, f"names no axis in axes ({', '.join(self.axes)})"
+        if not 0.0 <= self.dead_zone < 0.5:
+            return "dead_zone", "must be within 0..0.5"
+        return None
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     name: str
     geometry: Geometry
@@ -155,6 +187,7 @@ class RobotConfig:
     sim: SimMotorConfig = field(default_factory=SimMotorConfig)
     gps: GpsConfig = field(default_factory=GpsConfig)
     imu: ImuConfig = field(default_factory=ImuConfig)
+    pad: PadConfig = field(default_factory=PadConfig)
     source: Optional[str] = None  # set by load_robot, not read from the file
 
     @property

@@ -30,6 +30,7 @@ VOLTAGE_SCALE = 1.0 / 16.0  # V per count
 
 # The mapping missionbot writes (and expects to find when reading a locked mapping)
 RPDO1_MAP = [(CONTROLWORD, 0), (TARGET_VELOCITY, 0)]
+RPDO2_MAP = [(CONTACTOR_OUTPUTS, 2), (CONTACTOR_OUTPUTS, 3)]  # the chamber relay outputs, sent each tick
 TPDO1_MAP = [(STATUSWORD, 0), (VELOCITY_ACTUAL, 0)]
 # Iq, Id, battery current and capacitor voltage fill TPDO2's 8 bytes; the heatsink temperature
 # and battery voltage go in TPDO3

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 from .estimation.geodesy import LocalFrame
 from .yamlsource import ConfigError, LocatedDict, bind, load_yaml
@@ -37,18 +37,35 @@ class Datum:
         return None
 
 
+FailureRule = Any  # "skip" | "abort" | {retry: N}
+
+
+def _check_rule(rule) -> str | None:
+    if rule in ("skip", "abort"):
+        return None
+    if isinstance(rule, dict) and set(rule) == {"retry"} and isinstance(rule["retry"], int) \
+            and not isinstance(rule["retry"], bool) and 0 <= rule["retry"] <= 10:
+        return None
+    return "must be skip, abort or {retry: N} with N in 0..10"
+
+
 @dataclass(frozen=True)
 class Defaults:
     speed_mps: float = 1.0
     tolerance_m: float = 0.05
     tolerance_deg: float = 2.0
     measure_s: float = 30.0
+    on_failure: FailureRule = "abort"
+    measure_interrupted: Literal["redo", "continue"] = "redo"
 
     def validate(self):
         for key in ("speed_mps", "tolerance_m", "tolerance_deg", "measure_s"):
             if getattr(self, key) <= 0:
                 return key, "must be positive"
-        return None
+        if self.speed_mps > 2.0:
+            return "speed_mps", "must be at most 2.0 m/s"
+        problem = _check_rule(self.on_failure)
+        return ("on_failure", problem) if problem else None
 
 
 @dataclass(frozen=True)
@@ -63,8 +80,18 @@ class WaypointSpec:
     speed_mps: Optional[float] = None
     tolerance_m: Optional[float] = None
     tolerance_deg: Optional[float] = None
+    reverse: bool = False  # back into the pose
+    on_failure: Optional[FailureRule] = None
 
     def validate(self):
+        if not self.id.strip():
+            return "id", "must not be empty"
+        if self.on_failure is not None:
+            problem = _check_rule(self.on_failure)
+            if problem:
+                return "on_failure", problem
+        if self.speed_mps is not None and self.speed_mps > 2.0:
+            return "speed_mps", "must be at most 2.0 m/s"
         local = self.x is not None or self.y is not None
         geodetic = self.lat is not None or self.lon is not None
         if local and geodetic:
@@ -85,11 +112,26 @@ class WaypointSpec:
 
 
 @dataclass(frozen=True)
+class BoundaryPoint:
+    x: Optional[float] = None
+    y: Optional[float] = None
+    lat: Optional[float] = None
+    lon: Optional[float] = None
+
+    def validate(self):
+        if (self.x is None) != (self.y is None) or (self.lat is None) != (self.lon is None) \
+                or (self.x is None) == (self.lat is None):
+            return "x", "a boundary point is {x, y} or {lat, lon}"
+        return None
+
+
+@dataclass(frozen=True)
 class MissionSpec:
     name: str
     waypoints: list[WaypointSpec]
     datum: Optional[Datum] = None
     defaults: Defaults = field(default_factory=Defaults)
+    boundary: Optional[list[BoundaryPoint]] = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +150,9 @@ class Waypoint:
     tolerance_m: float
     tolerance_rad: float
     tasks: tuple[Task, ...]
+    reverse: bool = False
+    retries: int = 0  # failure rule: attempts after the first
+    on_exhausted: str = "abort"  # then: skip | abort
 
 
 @dataclass(frozen=True)
@@ -116,6 +161,18 @@ class Mission:
     source: str
     waypoints: tuple[Waypoint, ...]
     frame: Optional[LocalFrame] = None
+    boundary: Optional[tuple[tuple[float, float], ...]] = None
+    measure_interrupted: str = "redo"
+
+    def inside(self, x: float, y: float) -> bool:
+        """Point in the field boundary (ray casting); True when there is no boundary."""
+        if not self.boundary:
+            return True
+        inside, points = False, self.boundary
+        for (x1, y1), (x2, y2) in zip(points, points[1:] + points[:1]):
+            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+                inside = not inside
+        return inside
 
 
 def _parse_task(item: Any, file: str, line: int, where: str, defaults: Defaults) -> Task:
@@ -164,8 +221,54 @@ def load_mission(path: str | Path) -> Mission:
             _parse_task(t, file, task_lines.line_of(k) if hasattr(task_lines, "line_of") else line,
                         f"{where}.tasks[{k}]", spec.defaults)
             for k, t in enumerate(wp.tasks))
+        rule = wp.on_failure if wp.on_failure is not None else spec.defaults.on_failure
+        retries = rule["retry"] if isinstance(rule, dict) else 0
+        exhausted = "skip" if rule == "skip" else "abort"
         waypoints.append(Waypoint(
             wp.id, x, y, compass_deg_to_yaw(wp.heading_deg), wp.speed_mps or spec.defaults.speed_mps,
             wp.tolerance_m or spec.defaults.tolerance_m,
-            math.radians(wp.tolerance_deg or spec.defaults.tolerance_deg), tasks))
-    return Mission(spec.name, file, tuple(waypoints), frame)
+            math.radians(wp.tolerance_deg or spec.defaults.tolerance_deg), tasks, wp.reverse, retries, exhausted))
+        _check_task_order(file, task_lines.line_of(0) if hasattr(task_lines, "line_of") and wp.tasks else line,
+                          f"{where}.tasks", tasks)
+    boundary = _boundary(spec, data, frame, file)
+    if boundary is not None:
+        for i, wp in enumerate(waypoints):
+            if not Mission("", file, (), None, boundary).inside(wp.x, wp.y):
+                raise ConfigError(file, data["waypoints"].line_of(i), f"waypoints[{i}]",
+                                  f"{wp.id} lies outside the field boundary")
+    return Mission(spec.name, file, tuple(waypoints), frame, boundary, spec.defaults.measure_interrupted)
+
+
+def _check_task_order(file: str, line: int, where: str, tasks: tuple[Task, ...]) -> None:
+    """The chamber must be down to measure, and up again before the robot leaves."""
+    down = False
+    for task in tasks:
+        if task.kind == "lower_chamber":
+            if down:
+                raise ConfigError(file, line, where, "lower_chamber twice without raise_chamber")
+            down = True
+        elif task.kind == "raise_chamber":
+            if not down:
+                raise ConfigError(file, line, where, "raise_chamber without lower_chamber before it")
+            down = False
+        elif task.kind == "measure" and not down:
+            raise ConfigError(file, line, where, "measure needs lower_chamber before it")
+    if down:
+        raise ConfigError(file, line, where, "the chamber is left down: end with raise_chamber")
+
+
+def _boundary(spec: MissionSpec, data, frame, file: str):
+    if spec.boundary is None:
+        return None
+    line = data.line_of("boundary")
+    if len(spec.boundary) < 3:
+        raise ConfigError(file, line, "boundary", "a boundary needs at least 3 points")
+    points = []
+    for i, p in enumerate(spec.boundary):
+        if p.lat is not None:
+            if frame is None:
+                raise ConfigError(file, data["boundary"].line_of(i), f"boundary[{i}]", "lat/lon needs a datum")
+            points.append(frame.to_local(p.lat, p.lon))
+        else:
+            points.append((p.x, p.y))
+    return tuple(points)

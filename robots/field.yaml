@@ -38,3 +38,10 @@ imu:
   mode: euler_rates
   yaw_offset_deg: 0.0
   declination_deg: 0.0
+pad:
+  device: sim                # e.g. /dev/input/event5 (Xbox 360 pad on evdev)
+  dead_zone: 0.12
+  enable_button: lb          # hold to drive by hand
+  turbo_button: rb
+  linear_scale: 0.6
+  angular_scale: 0.6

@@ -12,24 +12,31 @@ from missionbot.cli import main
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def run_cli(tmp_path, *args):
+    summary = tmp_path / f"s{len(list(tmp_path.glob('s*.json')))}.json"
+    code = main(["run", *args, "--summary", str(summary), "--db", str(tmp_path / "journal.db")])
+    return code, json.loads(summary.read_text())
+
+
 def test_run_demo_completes_and_writes_summary(tmp_path, capsys):
-    summary = tmp_path / "s.json"
-    assert main(["run", str(ROOT / "missions/demo.yaml"), "--summary", str(summary)]) == 0
-    data = json.loads(summary.read_text())
+    code, data = run_cli(tmp_path, str(ROOT / "missions/demo.yaml"))
+    assert code == 0
     assert data["mission"] == "demo" and data["outcome"] == "completed"
     assert data["can"]["frames_tx"] > 100 and data["can"]["errors"] == 0
     assert [w["id"] for w in data["waypoints"]] == ["plot-1", "plot-2"]
-    pose = data["scripted_drive"]["true_pose"]
-    assert pose["x"] == pytest.approx(6.0, abs=0.15)  # the first leg, by wheel feedback
-    assert pose["heading_deg"] == pytest.approx(0.0, abs=3.0) or pose["heading_deg"] > 357  # turned north
+    for wp in data["waypoints"]:
+        assert wp["arrived"] and wp["measured"]
+        assert wp["park_error_true_m"] <= 0.05 and wp["park_error_true_deg"] <= 2.0
+    assert data["estimator"]["position_rmse_m"] < 0.05 and data["estimator"]["gps_accepted"] > 100
 
 
 def test_run_with_heartbeat_loss_records_the_fault(tmp_path):
-    scenario = tmp_path / "s.yaml"
+    scenario = tmp_path / "sc.yaml"
     scenario.write_text("faults:\n  - {at_s: 2.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
-    summary = tmp_path / "s.json"
-    assert main(["run", str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario), "--summary", str(summary)]) == 0
-    data = json.loads(summary.read_text())
+    pad = tmp_path / "pad.yaml"
+    pad.write_text("- {at_s: 4.0, press: start}\n- {at_s: 4.5, press: a}\n")
+    code, data = run_cli(tmp_path, str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario), "--pad", str(pad))
+    assert code == 0
     kinds = [(f["source"], f["kind"]) for f in data["faults"]]
     assert ("left", "heartbeat_loss") in kinds
     first = next(f for f in data["faults"] if f["kind"] == "heartbeat_loss")
@@ -37,12 +44,11 @@ def test_run_with_heartbeat_loss_records_the_fault(tmp_path):
 
 
 def test_run_that_cannot_finish_is_aborted(tmp_path):
-    scenario = tmp_path / "s.yaml"
+    scenario = tmp_path / "sc.yaml"
     scenario.write_text("faults:\n  - {at_s: 1.0, kind: heartbeat_loss, node: right}\n")
-    summary = tmp_path / "s.json"
-    assert main(["run", str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario), "--summary", str(summary),
-                 "--max-sim-s", "20"]) == 1
-    assert json.loads(summary.read_text())["outcome"] == "aborted"
+    code, data = run_cli(tmp_path, str(ROOT / "missions/demo.yaml"), "--scenario", str(scenario),
+                         "--max-sim-s", "20")
+    assert code == 1 and data["outcome"] == "aborted"
 
 
 def test_validate_reports_file_line_field(tmp_path, capsys):
@@ -105,12 +111,13 @@ def test_cross_process_over_slcan_pty(sim_hw, tmp_path):
     assert probe.returncode == 0, probe.stderr
     assert probe.stdout.count("device type 0xFFFF0192") == 2
     summary = tmp_path / "s.json"
-    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/demo.yaml"),
+    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/short.yaml"),
                           "--can", sim_hw["can"], "--gps", sim_hw["gps"], "--imu", sim_hw["imu"],
-                          "--summary", str(summary)],
+                          "--summary", str(summary), "--db", str(tmp_path / "j.db")],
                          capture_output=True, text=True, timeout=120, env=env)
     assert run.returncode == 0, run.stderr + run.stdout
     data = json.loads(summary.read_text())
     assert data["outcome"] == "completed" and data["can"]["frames_rx"] > 200
     assert data["faults"] == []
     assert data["estimator"]["gps_accepted"] > 20  # fixes read from the GPS pty
+    assert data["waypoints"][0]["arrived"] and data["waypoints"][0]["measured"]

@@ -42,6 +42,7 @@ class CanopenDrive:
         self.last_sent: dict[Side, tuple[int, int]] = {}
         self.zero_forced_ticks = 0
         self.rpm_override: dict[Side, float] | None = None  # commissioning: motor rpm per node
+        self.outputs: dict[Side, dict[int, bool]] = {side: {} for side in Side}  # contactor outputs 2, 3
         link.on_error = self._on_link_error
 
     # -- bring-up and shutdown (blocking) ----------------------------------------------------
@@ -160,10 +161,20 @@ class CanopenDrive:
                     frame = node.command_frame(enable, rpm)
                     node.send_command(*frame)
                     self.last_sent[side] = frame
+                    if self.outputs[side]:
+                        node.send_outputs(self.outputs[side])
         except can.CanError:
             pass  # counted and reported by the link, which reopens the adapter
         for node in self.nodes.values():
             node.rearm()
+
+    def set_output(self, side: Side, output: int, on: bool) -> None:
+        if output == 1:
+            raise ValueError("output 1 drives the line contactor and is never commanded")
+        self.outputs[side][output] = on
+
+    def outputs_available(self, side: Side) -> bool:
+        return self.nodes[side].has_outputs
 
     def acknowledge(self) -> None:
         """The operator's acknowledge: controllers in Fault get a fault reset with the next command."""

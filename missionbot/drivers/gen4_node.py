@@ -146,7 +146,7 @@ class DriveNode:
                 pdo_map.add_callback(self._on_tpdo)
 
     def _write_mapping(self) -> None:
-        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, []]),
+        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, g4.RPDO2_MAP]),
                              (self.node.tpdo, [g4.TPDO1_MAP, g4.TPDO2_MAP, g4.TPDO3_MAP])):
             pdos.read()
             for number, entries in enumerate(layout, start=1):
@@ -214,6 +214,20 @@ class DriveNode:
                 controlword = cia402.CONTROLWORD["disable_voltage"]
         target = int(round(rpm)) if enable and self.power.state == cia402.ENABLED else 0
         return controlword, target
+
+    @property
+    def has_outputs(self) -> bool:
+        rpdo = self.node.rpdo[2]
+        return rpdo.enabled and [(v.index, v.subindex) for v in rpdo] == g4.RPDO2_MAP
+
+    def send_outputs(self, outputs: dict[int, bool]) -> None:
+        """RPDO2: the contactor outputs 2 and 3 (output 1, the line contactor, is never ours)."""
+        if not self.has_outputs:
+            return
+        rpdo = self.node.rpdo[2]
+        for var in rpdo:
+            var.raw = g4.CONTACTOR_ON if outputs.get(var.subindex, False) else 0
+        rpdo.transmit()
 
     def send_command(self, controlword: int, target_rpm: int) -> None:
         rpdo = self.node.rpdo[1]

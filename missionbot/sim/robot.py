@@ -7,6 +7,7 @@ import random
 from ..config import RobotConfig
 from ..messages import Pose, Side
 from .bus import SimAdapter, SimCanHub
+from .chamber import SimChamber
 from .gen4 import SimGen4
 from .world import World
 
@@ -34,6 +35,7 @@ class SimRobot:
         self._powered = False
         self.truth_log: list = []  # (t, Pose) at TRUTH_RATE_HZ, for recordings and estimator figures
         self._next_truth = 0.0
+        self.chamber = SimChamber(robot.chamber.travel_s)
         self.gps = None  # SimGps, attached by the session when the GPS is simulated
         self.imu = None  # SimImu
 
@@ -64,6 +66,8 @@ class SimRobot:
         right = self.controllers[Side.RIGHT]
         self.world.step(self.robot.can.left.motor_direction * left.drive.wheel_speed,
                         self.robot.can.right.motor_direction * right.drive.wheel_speed, dt)
+        relay = self.controllers[self.robot.chamber.node].outputs.get(self.robot.chamber.output, 0)
+        self.chamber.step(bool(relay), dt)
         if now >= self._next_truth - 1e-9:
             self._next_truth = now + 1.0 / TRUTH_RATE_HZ
             self.truth_log.append((now, self.world.pose))

@@ -1,0 +1,133 @@
+"""The executive: one tick decides who drives. The drive-mode machine (Idle, Manual, Auto,
+Fault, EStop) takes the pad's buttons and the faults; in Auto the mission runner steers; in
+Manual the pad does. Zero is commanded unless an explicit enable holds: manual — deadman held
+and pad alive; auto — mission running, localisation healthy, chamber up."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+from ..messages import DriveCommand, Fault, FaultKind, Pose
+from . import mission as m
+from . import modes
+from .mission_runner import MissionRunner, Transition
+
+logger = logging.getLogger(__name__)
+
+LOCALISATION_GOOD_FOR_S = 1.0  # a hold ends when localisation has been good this long
+
+
+@dataclass
+class ExecutiveInputs:
+    pose: Pose | None
+    localisation_ok: bool
+    drive_healthy: bool
+    new_faults: list[Fault] = field(default_factory=list)
+
+
+class Executive:
+    def __init__(self, runner: MissionRunner, pad, *, auto_start: bool = True):
+        self.runner = runner
+        self.pad = pad
+        self.mode = modes.DriveMode()
+        self.auto_start = auto_start
+        self.faults: list[Fault] = []
+        self.transitions: list[Transition] = runner.transitions  # one log for both machines
+        self.hold_reason: str | None = None
+        self._good_since: float | None = None
+        self._ack_requested = False
+        self._pad_was_connected = False
+        self.acknowledge_hook = None  # the drive's acknowledge (fault reset to the controllers)
+        self.boundary_fault = False
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def _mode(self, trigger: str, now: float, cause: str) -> bool:
+        before = self.mode.state
+        if self.mode.fire(trigger):
+            self.transitions.append(Transition(now, "mode", before, self.mode.state, cause))
+            return True
+        return False
+
+    def _pause(self, now: float, reason: str) -> None:
+        self.hold_reason = None  # the operator decides now, not the localisation
+        if self.runner.state in m.ACTIVE or self.runner.state == m.RESUMING:
+            self.runner.pause(now, reason)
+
+    def request_acknowledge(self) -> None:
+        self._ack_requested = True
+        if self.acknowledge_hook is not None:
+            self.acknowledge_hook()
+
+    # -- the tick ---------------------------------------------------------------------------------
+    def tick(self, now: float, inputs: ExecutiveInputs) -> tuple[DriveCommand, bool]:
+        """(command, enable) for the drive, this tick."""
+        runner = self.runner
+        pad_state = self.pad.poll(now) if self.pad is not None else None
+        pressed = pad_state.pressed if pad_state is not None else set()
+        pad_alive = pad_state is not None and pad_state.connected
+        for fault in inputs.new_faults:
+            self.faults.append(fault)
+        pose = inputs.pose
+        if pose is not None and not runner.mission.inside(pose.x, pose.y) and not self.boundary_fault:
+            self.boundary_fault = True
+            self.faults.append(Fault(now, "executive", FaultKind.DRIVE_STATE, "left the field boundary"))
+            inputs.new_faults.append(self.faults[-1])
+        if inputs.new_faults and self._mode("fault", now, inputs.new_faults[0].text):
+            self._pause(now, f"fault: {inputs.new_faults[0].text}")
+        if "back" in pressed and self._mode("estop", now, "e-stop button"):
+            self._pause(now, "e-stop")
+        if "start" in pressed:
+            self.request_acknowledge()
+        if self._ack_requested and self.mode.state in (modes.FAULT, modes.ESTOP):
+            self.mode.cause_gone_now = inputs.drive_healthy
+            if self._mode("acknowledge", now, "acknowledged"):
+                self._ack_requested = False
+                self.boundary_fault = False  # the operator takes it from here
+        elif self.mode.state not in (modes.FAULT, modes.ESTOP):
+            self._ack_requested = False
+        lost = self._pad_was_connected and not pad_alive
+        self._pad_was_connected = pad_alive
+        if lost and self.mode.state in (modes.MANUAL, modes.AUTO):
+            self._pause(now, "pad lost")
+            self._mode("stand_down", now, "pad lost")
+        if "b" in pressed and self._mode("request_manual", now, "B: manual override"):
+            self._pause(now, "manual override")
+        startable = runner.state == m.READY or (runner.state == m.PAUSED and runner.pause_reason == "restart")
+        want_auto = "a" in pressed or (self.auto_start and self.mode.state == modes.IDLE and startable)
+        if want_auto:
+            inside = pose is None or runner.mission.inside(pose.x, pose.y)
+            sticks = self.pad is None or not pad_alive or self.pad.sticks_neutral
+            self.mode.auto_allowed_now = inputs.drive_healthy and sticks and not runner.finished and inside
+            if self._mode("request_auto", now, "A: auto" if "a" in pressed else "run started"):
+                runner.start(now, pose)
+        return self._command(now, inputs, pad_alive)
+
+    def _command(self, now: float, inputs: ExecutiveInputs, pad_alive: bool) -> tuple[DriveCommand, bool]:
+        runner, state = self.runner, self.mode.state
+        if state != modes.AUTO or runner.state == m.PAUSED:
+            runner.tick_chamber(now)  # a pause raises the chamber whoever drives
+        if state == modes.MANUAL:
+            held, command = self.pad.teleop() if pad_alive else (False, DriveCommand.stop())
+            enable = held and runner.chamber_up
+            return (command if enable else DriveCommand.stop()), enable
+        if state != modes.AUTO:
+            return DriveCommand.stop(), False
+        if runner.finished:
+            self._mode("stand_down", now, f"mission {runner.state.lower()}")
+            return DriveCommand.stop(), False
+        if runner.state == m.PAUSED:
+            if self.hold_reason is None:
+                return DriveCommand.stop(), False  # paused for the operator
+            if inputs.localisation_ok:  # a localisation hold ends by itself
+                self._good_since = now if self._good_since is None else self._good_since
+                if now - self._good_since >= LOCALISATION_GOOD_FOR_S:
+                    self.hold_reason = None
+                    runner.start(now, inputs.pose)
+            else:
+                self._good_since = None
+            return DriveCommand.stop(), True
+        if runner.in_motion_phase and not inputs.localisation_ok:
+            self.hold_reason, self._good_since = "localisation unhealthy", None
+            runner.pause(now, self.hold_reason)
+            return DriveCommand.stop(), True
+        return runner.tick(now, inputs.pose), True

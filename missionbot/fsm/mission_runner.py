@@ -1,0 +1,336 @@
+"""Runs a mission through its machine: the behaviour of each phase, the chamber, the journal.
+
+Every phase change is committed to the journal before the machine moves, so a restart resumes
+at the right phase. Pausing (override, fault, localisation, lost pad) raises the chamber first
+and interrupts a measurement; resuming goes back to the waypoint and redoes or continues the
+measurement by the mission's rule."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+from ..behaviors.approach import GracefulApproach
+from ..behaviors.base import Goal, Status, wrap
+from ..behaviors.chamber import ChamberMove, Measurement
+from ..behaviors.graceful import MotionLimits
+from ..behaviors.park import PrecisionPark
+from ..config import RobotConfig
+from ..messages import DriveCommand, Pose
+from ..mission import Mission, yaw_to_compass_deg
+from ..record.journal import Journal, Progress
+from . import mission as m
+
+logger = logging.getLogger(__name__)
+
+MOTION = (m.NAVIGATE, m.PARK)
+CHAMBER_MAY_BE_DOWN = (m.LOWER, m.MEASURE, m.RAISE)
+
+
+@dataclass
+class WaypointResult:
+    id: str
+    arrived: bool = False
+    measured: bool = False
+    time_s: float | None = None
+    park_error_est_m: float | None = None
+    park_error_est_deg: float | None = None
+    park_error_true_m: float | None = None
+    park_error_true_deg: float | None = None
+    attempts: int = 0
+
+    def as_json(self) -> dict:
+        out = dict(vars(self))
+        for key, value in out.items():
+            if isinstance(value, float):
+                out[key] = round(value, 4)
+        return out
+
+
+@dataclass
+class Transition:
+    t: float
+    machine: str
+    source: str
+    dest: str
+    cause: str
+
+
+@dataclass
+class Chamber:
+    state: str = "unknown"  # up | down | lowering | raising | unknown
+    move: ChamberMove | None = None
+
+
+class MissionRunner:
+    def __init__(self, mission: Mission, robot: RobotConfig, limits: MotionLimits, journal: Journal, run_id: int,
+                 set_chamber, chamber_live, truth=None, progress: Progress | None = None):
+        self.mission, self.robot, self.limits = mission, robot, limits
+        self.journal, self.run_id = journal, run_id
+        self.set_chamber, self.chamber_live, self.truth = set_chamber, chamber_live, truth
+        self.machine = m.MissionState()
+        self.results = [WaypointResult(wp.id) for wp in mission.waypoints]
+        self.transitions: list[Transition] = []
+        self.index, self.task_index, self.attempt = 0, 0, 0
+        self.measure_done_s = 0.0
+        self.measurement_id: int | None = None
+        self.behaviour = None
+        self.chamber = Chamber("up" if progress is None else "unknown")
+        self.paused_phase: str | None = None
+        self.pause_reason = ""
+        self._resume_task: int | None = None
+        self._pending_start = False
+        self.now = 0.0
+        if progress is not None:
+            self._restore(progress)
+
+    # -- state ---------------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        return self.machine.state
+
+    @property
+    def waypoint(self):
+        return self.mission.waypoints[min(self.index, len(self.mission.waypoints) - 1)]
+
+    @property
+    def finished(self) -> bool:
+        return self.state in (m.DONE, m.ABORTED, m.FAILED)
+
+    @property
+    def in_motion_phase(self) -> bool:
+        return self.state in MOTION
+
+    @property
+    def chamber_up(self) -> bool:
+        return self.chamber.state == "up"
+
+    def _restore(self, p: Progress) -> None:
+        """A restart: the interrupted phase is taken as paused; the chamber state is not known."""
+        self.index, self.task_index, self.attempt = p.waypoint_index, p.task_index, p.attempt
+        self.measure_done_s = p.measure_done_s
+        for result in self.results[:self.index]:
+            result.arrived = True
+        if p.phase in (m.DONE, m.ABORTED, m.FAILED) or self.index >= len(self.mission.waypoints):
+            self.index = len(self.mission.waypoints)
+            return
+        self.paused_phase = p.phase if p.phase not in (m.PAUSED, m.RESUMING, m.READY) else m.NAVIGATE
+        interrupted = self.journal.open_measurement_of(self.mission.name, self.waypoint.id)
+        if interrupted is not None:
+            measurement_id, self.measure_done_s = interrupted
+            self.journal.close_measurement(measurement_id, self.now, self.measure_done_s, "interrupted", "unknown")
+        self.machine.machine.set_state(m.PAUSED)
+        self.pause_reason = "restart"
+
+    def _commit(self, phase: str, cause: str) -> None:
+        """Write progress first, then move the machine: a kill between the two resumes at ``phase``."""
+        self.journal.save_progress(Progress(
+            self.mission.name, self.run_id, self.index, self.waypoint.id if self.index < len(self.mission.waypoints)
+            else None, phase, self.task_index, self.attempt, self.chamber.state, self.measure_done_s))
+        self.transitions.append(Transition(self.now, "mission", self.state, phase, cause))
+
+    def _fire(self, trigger: str, dest: str, cause: str) -> None:
+        self._commit(dest, cause)
+        self.machine.fire(trigger)
+        logger.info("mission: %s (%s)", self.state, cause)
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def start(self, now: float, pose: Pose) -> None:
+        self.now = now
+        if self.state == m.READY:
+            if self.index >= len(self.mission.waypoints):
+                self._fire("start", m.NAVIGATE, "start")
+                self._fire_finish()
+                return
+            self._fire("start", m.NAVIGATE, "start")
+            self._begin_navigate(now, pose)
+        elif self.state == m.PAUSED:
+            self._fire("resume", m.RESUMING, "resume")
+
+    def pause(self, now: float, reason: str) -> None:
+        self.now = now
+        if self.state not in m.ACTIVE and self.state != m.RESUMING:
+            return
+        if self.state != m.RESUMING:
+            self.paused_phase = self.state
+        if self.state == m.MEASURE and self.measurement_id is not None:
+            self.measure_done_s = self.behaviour.done_s
+            self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
+            self.measurement_id = None
+        self.pause_reason = reason
+        self._fire("pause", m.PAUSED, reason)
+        self.behaviour = None
+        if self.chamber.state != "up":
+            self._move_chamber(now, down=False)  # before anything may move
+
+    def abort(self, now: float, reason: str) -> None:
+        self.now = now
+        if not self.finished:
+            self._fire("abort", m.ABORTED, reason)
+
+    # -- the tick ------------------------------------------------------------------------------
+    def tick_chamber(self, now: float) -> None:
+        if self.chamber.move is None:
+            return
+        status = self.chamber.move.tick(now)
+        if status is Status.SUCCESS:
+            self.chamber.state = "down" if self.chamber.move.down else "up"
+            self.chamber.move = None
+        elif status is Status.FAILURE:
+            self.chamber.move = None
+            self.chamber.state = "unknown"
+
+    def _move_chamber(self, now: float, down: bool) -> None:
+        self.chamber.state = "lowering" if down else "raising"
+        self.chamber.move = ChamberMove(self.robot.chamber, down, self.set_chamber, self.chamber_live)
+        self.chamber.move.start(now)
+
+    def tick(self, now: float, pose: Pose | None) -> DriveCommand:
+        """One step of the active phase (only while the drive mode is Auto)."""
+        self.now = now
+        self.tick_chamber(now)
+        state = self.state
+        if state == m.RESUMING:
+            return self._resuming(now, pose)
+        if state in MOTION:
+            if not self.chamber_up or pose is None:
+                return DriveCommand.stop()
+            if self._pending_start:
+                self.behaviour.start(now, pose)
+                self._pending_start = False
+            out = self.behaviour.tick(now, pose)
+            if out.status is Status.SUCCESS:
+                self._motion_done(now, pose)
+            elif out.status is Status.FAILURE:
+                self._motion_failed(now, pose)
+            return out.command if out.status is Status.RUNNING else DriveCommand.stop()
+        if state in (m.LOWER, m.RAISE):
+            if self.chamber.move is None:
+                if self.chamber.state == ("down" if state == m.LOWER else "up"):
+                    self._task_done(now, pose)
+                else:
+                    self._fire("fail", m.FAILED, "chamber did not confirm within its timeout")
+        elif state in (m.MEASURE, m.WAIT):
+            before = self.behaviour.done_s
+            if self.behaviour.tick(now) is Status.SUCCESS:
+                if state == m.MEASURE:
+                    self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
+                    self.measurement_id = None
+                    self.measure_done_s = 0.0
+                    self.results[self.index].measured = True
+                self._task_done(now, pose)
+            elif state == m.MEASURE and int(self.behaviour.done_s) != int(before):
+                self.journal.measured_so_far(self.measurement_id, self.behaviour.done_s)  # each second
+        elif state == m.NEXT:
+            self._next_waypoint(now, pose)
+        return DriveCommand.stop()
+
+    # -- phases --------------------------------------------------------------------------------
+    def _goal(self) -> Goal:
+        wp = self.waypoint
+        return Goal(Pose(wp.x, wp.y, wp.yaw), wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, wp.reverse)
+
+    def _begin_navigate(self, now: float, pose: Pose | None) -> None:
+        self.behaviour = GracefulApproach(self._goal(), self.limits)
+        if pose is not None:
+            self.behaviour.start(now, pose)
+        self._pending_start = pose is None
+
+    def _motion_done(self, now: float, pose: Pose) -> None:
+        if self.state == m.NAVIGATE:
+            previous = self.behaviour.previous
+            self._fire("arrived", m.PARK, "within the handover radius")
+            self.behaviour = PrecisionPark(self._goal(), self.limits)
+            self.behaviour.start(now, pose, previous)
+            return
+        wp, result = self.waypoint, self.results[self.index]
+        result.arrived, result.time_s, result.attempts = True, now, self.attempt + 1
+        result.park_error_est_m = math.hypot(pose.x - wp.x, pose.y - wp.y)
+        result.park_error_est_deg = abs(math.degrees(wrap(pose.yaw - wp.yaw)))
+        if self.truth is not None:
+            true = self.truth()
+            result.park_error_true_m = math.hypot(true.x - wp.x, true.y - wp.y)
+            result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
+        self.task_index = self._resume_task if self._resume_task is not None else 0
+        self._resume_task = None
+        self._start_task(now, pose, "parked")
+
+    def _motion_failed(self, now: float, pose: Pose) -> None:
+        wp = self.waypoint
+        if self.attempt < wp.retries:
+            self.attempt += 1
+            self._fire("retry", m.NAVIGATE, f"attempt {self.attempt + 1} at {wp.id}")
+            self._begin_navigate(now, pose)
+        elif wp.on_exhausted == "skip":
+            self._fire("skip", m.NEXT, f"{wp.id} skipped after {self.attempt + 1} attempts")
+        else:
+            self._fire("abort", m.ABORTED, f"{wp.id} not reached after {self.attempt + 1} attempts")
+
+    def _start_task(self, now: float, pose: Pose | None, cause: str) -> None:
+        tasks = self.waypoint.tasks
+        if self.task_index >= len(tasks):
+            self._fire("tasks_done", m.NEXT, cause)
+            return
+        task = tasks[self.task_index]
+        dest = m.TASK_STATES[task.kind]
+        trigger = {m.LOWER: "do_lower", m.MEASURE: "do_measure", m.RAISE: "do_raise", m.WAIT: "do_wait"}[dest]
+        self._fire(trigger, dest, cause)
+        if dest == m.LOWER:
+            self._move_chamber(now, down=True)
+        elif dest == m.RAISE:
+            self._move_chamber(now, down=False)
+        elif dest == m.MEASURE:
+            carried = self.measure_done_s if self.mission.measure_interrupted == "continue" else 0.0
+            self.behaviour = Measurement(task.duration_s, carried)
+            self.behaviour.start(now)
+            p = pose or Pose(float("nan"), float("nan"), 0.0)
+            result = self.results[self.index]
+            self.measurement_id = self.journal.open_measurement(
+                self.run_id, self.mission.name, self.waypoint.id, now, task.duration_s,
+                (p.x, p.y, yaw_to_compass_deg(p.yaw)), (result.park_error_est_m, result.park_error_est_deg))
+        else:
+            self.behaviour = Measurement(task.duration_s)
+            self.behaviour.start(now)
+
+    def _task_done(self, now: float, pose: Pose | None) -> None:
+        self.task_index += 1
+        self._start_task(now, pose, f"{self.waypoint.tasks[self.task_index - 1].kind} done")
+
+    def _next_waypoint(self, now: float, pose: Pose | None) -> None:
+        self.index += 1
+        self.task_index, self.attempt, self.measure_done_s = 0, 0, 0.0
+        if self.index >= len(self.mission.waypoints):
+            self._fire_finish()
+            return
+        self._fire("advance", m.NAVIGATE, f"to {self.waypoint.id}")
+        self._begin_navigate(now, pose)
+
+    def _fire_finish(self) -> None:
+        self._fire("finish", m.DONE, "all waypoints done")
+        self.journal.clear_progress(self.mission.name)
+
+    def _resuming(self, now: float, pose: Pose | None) -> DriveCommand:
+        """Chamber up first; then back to the waypoint, or on with what was interrupted."""
+        if self.chamber.state != "up":
+            if self.chamber.move is None:
+                self._move_chamber(now, down=False)
+            return DriveCommand.stop()
+        phase = self.paused_phase or m.NAVIGATE
+        if phase == m.RAISE:
+            self._fire("resume_raise", m.RAISE, "the chamber is up")
+        elif phase == m.WAIT:
+            self._fire("resume_wait", m.WAIT, "resume")
+            self.behaviour = Measurement(self.waypoint.tasks[self.task_index].duration_s)
+            self.behaviour.start(now)
+        elif phase == m.NEXT:
+            self._fire("resume_next", m.NEXT, "resume")
+        else:
+            if phase in (m.LOWER, m.MEASURE):
+                # back to the plot, then the measurement starts over from lowering the chamber
+                # (its time carried over when the mission's rule is 'continue')
+                self._resume_task = next(
+                    (i for i, t in enumerate(self.waypoint.tasks[:self.task_index + 1]) if t.kind == "lower_chamber"),
+                    self.task_index)
+            self._fire("resume_navigate", m.NAVIGATE, f"resume after {self.pause_reason}")
+            self._begin_navigate(now, pose)
+        return DriveCommand.stop()

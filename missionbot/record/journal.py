@@ -1,0 +1,133 @@
+"""The robot's SQLite journal: runs, mission progress (committed before every phase change) and
+measurement records. A kill -9 at any moment leaves the last committed phase, so a restart
+resumes there; a measurement is 'started' before the chamber reports down and 'completed' only
+when its time is in, so nothing is counted twice."""
+from __future__ import annotations
+
+import datetime
+import logging
+import sqlite3
+from dataclasses import dataclass
+from pathlib import Path
+
+logger = logging.getLogger(__name__)
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY AUTOINCREMENT, mission TEXT NOT NULL, source TEXT, robot TEXT, seed INTEGER,
+    started_utc TEXT NOT NULL, ended_utc TEXT, outcome TEXT, resumed_from INTEGER);
+CREATE TABLE IF NOT EXISTS progress (
+    mission TEXT PRIMARY KEY, run_id INTEGER NOT NULL, waypoint_index INTEGER NOT NULL,
+    waypoint_id TEXT, phase TEXT NOT NULL, task_index INTEGER NOT NULL, attempt INTEGER NOT NULL,
+    chamber TEXT NOT NULL, measure_done_s REAL NOT NULL DEFAULT 0, updated_utc TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS measurements (
+    id INTEGER PRIMARY KEY AUTOINCREMENT, run_id INTEGER NOT NULL, mission TEXT NOT NULL,
+    waypoint_id TEXT NOT NULL, start_t REAL, end_t REAL, duration_s REAL, measured_s REAL,
+    start_utc TEXT, end_utc TEXT, x REAL, y REAL, heading_deg REAL,
+    park_error_m REAL, park_error_deg REAL, chamber TEXT, status TEXT NOT NULL);
+"""
+
+
+def utc_now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="milliseconds")
+
+
+@dataclass
+class Progress:
+    mission: str
+    run_id: int
+    waypoint_index: int
+    waypoint_id: str | None
+    phase: str
+    task_index: int
+    attempt: int
+    chamber: str  # up | down | unknown
+    measure_done_s: float = 0.0
+
+
+class Journal:
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.db = sqlite3.connect(str(self.path), isolation_level=None)  # autocommit; explicit transactions
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=FULL")
+        self.db.executescript(SCHEMA)
+
+    def close(self) -> None:
+        self.db.close()
+
+    # -- runs ---------------------------------------------------------------------------------
+    def start_run(self, mission: str, source: str, robot: str, seed: int, resumed_from: int | None) -> int:
+        cur = self.db.execute("INSERT INTO runs (mission, source, robot, seed, started_utc, resumed_from) "
+                              "VALUES (?, ?, ?, ?, ?, ?)", (mission, source, robot, seed, utc_now(), resumed_from))
+        return int(cur.lastrowid)
+
+    def end_run(self, run_id: int, outcome: str) -> None:
+        self.db.execute("UPDATE runs SET ended_utc = ?, outcome = ? WHERE id = ?", (utc_now(), outcome, run_id))
+
+    # -- progress -----------------------------------------------------------------------------
+    def load_progress(self, mission: str) -> Progress | None:
+        row = self.db.execute("SELECT mission, run_id, waypoint_index, waypoint_id, phase, task_index, attempt, "
+                              "chamber, measure_done_s FROM progress WHERE mission = ?", (mission,)).fetchone()
+        return Progress(*row) if row else None
+
+    def save_progress(self, p: Progress) -> None:
+        self.db.execute(
+            "INSERT INTO progress (mission, run_id, waypoint_index, waypoint_id, phase, task_index, attempt, chamber, "
+            "measure_done_s, updated_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(mission) DO UPDATE SET "
+            "run_id = excluded.run_id, waypoint_index = excluded.waypoint_index, waypoint_id = excluded.waypoint_id, "
+            "phase = excluded.phase, task_index = excluded.task_index, attempt = excluded.attempt, "
+            "chamber = excluded.chamber, measure_done_s = excluded.measure_done_s, updated_utc = excluded.updated_utc",
+            (p.mission, p.run_id, p.waypoint_index, p.waypoint_id, p.phase, p.task_index, p.attempt, p.chamber,
+             p.measure_done_s, utc_now()))
+
+    def clear_progress(self, mission: str) -> None:
+        self.db.execute("DELETE FROM progress WHERE mission = ?", (mission,))
+
+    # -- measurements -------------------------------------------------------------------------
+    def open_measurement(self, run_id: int, mission: str, waypoint_id: str, t: float, duration_s: float,
+                         pose: tuple[float, float, float], park_error: tuple[float, float]) -> int:
+        cur = self.db.execute(
+            "INSERT INTO measurements (run_id, mission, waypoint_id, start_t, duration_s, measured_s, start_utc, x, y, "
+            "heading_deg, park_error_m, park_error_deg, chamber, status) "
+            "VALUES (?, ?, ?, ?, ?, 0, ?, ?, ?, ?, ?, ?, 'down', 'started')",
+            (run_id, mission, waypoint_id, t, duration_s, utc_now(), *pose, *park_error))
+        return int(cur.lastrowid)
+
+    def open_measurement_of(self, mission: str, waypoint_id: str) -> tuple[int, float] | None:
+        """(id, measured_s) of a measurement left 'started' (by a crash)."""
+        row = self.db.execute("SELECT id, measured_s FROM measurements WHERE mission = ? AND waypoint_id = ? "
+                              "AND status = 'started' ORDER BY id DESC LIMIT 1", (mission, waypoint_id)).fetchone()
+        return (row[0], row[1] or 0.0) if row else None
+
+    def measured_so_far(self, measurement_id: int, measured_s: float) -> None:
+        self.db.execute("UPDATE measurements SET measured_s = ? WHERE id = ?", (measured_s, measurement_id))
+
+    def close_measurement(self, measurement_id: int, t: float, measured_s: float, status: str,
+                          chamber: str = "down") -> None:
+        self.db.execute("UPDATE measurements SET end_t = ?, end_utc = ?, measured_s = ?, status = ?, chamber = ? "
+                        "WHERE id = ?", (t, utc_now(), measured_s, status, chamber, measurement_id))
+
+    def measurements(self, mission: str | None = None) -> list[dict]:
+        query = "SELECT * FROM measurements" + (" WHERE mission = ?" if mission else "") + " ORDER BY id"
+        cur = self.db.execute(query, (mission,) if mission else ())
+        names = [c[0] for c in cur.description]
+        return [dict(zip(names, row)) for row in cur.fetchall()]
+
+    def transaction(self):
+        """``with journal.transaction():`` groups writes so they land together or not at all."""
+        return _Transaction(self.db)
+
+
+class _Transaction:
+    def __init__(self, db: sqlite3.Connection):
+        self.db = db
+
+    def __enter__(self):
+        self.db.execute("BEGIN IMMEDIATE")
+        return self
+
+    def __exit__(self, kind, value, tb):
+        self.db.execute("COMMIT" if kind is None else "ROLLBACK")
+        return False

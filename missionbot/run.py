@@ -1,0 +1,155 @@
+"""`missionbot run`: one mission on the simulated robot (default) or the real one.
+
+Wires the session (clock, CAN drive, GPS, IMU, localiser), the pad, the journal and the
+executive into the tick loop, and writes the run summary."""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .behaviors.goto import motion_limits
+from .config import RobotConfig
+from .drivers.gamepad import Gamepad
+from .estimation.localiser import rmse
+from .fsm.executive import Executive, ExecutiveInputs
+from .fsm.mission_runner import MissionRunner
+from .mission import Mission
+from .record.journal import Journal
+from .scenario import Scenario
+from .session import open_session
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class RunOptions:
+    can_spec: str | None = None
+    gps_device: str | None = None
+    imu_device: str | None = None
+    seed: int = 1
+    realtime: bool = False
+    scenario: Scenario | None = None
+    pad_script: list | None = None
+    can_log: str | None = None
+    max_sim_s: float = 3600.0
+    db: str = "runs/missionbot.db"
+    resume: bool = False
+    wait_for_pad: bool = False
+
+
+def wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
+    scenario = opts.scenario or Scenario()
+    session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
+                           scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
+                           imu_device=opts.imu_device)
+    journal = Journal(opts.db)
+    progress = journal.load_progress(mission.name) if opts.resume else None
+    if not opts.resume:
+        journal.clear_progress(mission.name)
+    run_id = journal.start_run(mission.name, mission.source, robot.name, opts.seed,
+                               progress.run_id if progress else None)
+    drive, sim, localiser = session.drive, session.sim, session.localiser
+    chamber = robot.chamber
+    runner = MissionRunner(
+        mission, robot, motion_limits(robot), journal, run_id,
+        set_chamber=lambda on: drive.set_output(chamber.node, chamber.output, on),
+        chamber_live=lambda: drive.healthy and drive.outputs_available(chamber.node),
+        truth=(lambda: sim.true_pose) if sim is not None else None, progress=progress)
+    pad = _open_pad(robot, opts, session)
+    executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
+    executive.acknowledge_hook = drive.acknowledge
+    injector = None
+    if sim is not None and scenario.faults:
+        from .sim.faults import FaultInjector
+
+        injector = FaultInjector(sim, scenario.faults)
+        session.runtime.add("faults", 100.0, injector.tick)
+
+    def control(now: float) -> None:
+        if injector is not None and injector.master_silent:
+            return  # the PC has hung: no heartbeat, no commands
+        ekf = localiser.ekf
+        inputs = ExecutiveInputs(ekf.pose if ekf.initialised else None, localiser.healthy, drive.healthy,
+                                 list(drive.new_faults))
+        drive.new_faults.clear()
+        command, enable = executive.tick(now, inputs)
+        drive.set_command(command, enable)
+        drive.tick(now)
+
+    wall_start = time.monotonic()
+    outcome, error = "failed", None
+    try:
+        drive.bring_up(session.clock.now())
+        session.runtime.add("localiser", robot.can.command_rate_hz, localiser.tick)
+        session.runtime.add("control", robot.can.command_rate_hz, control)
+        session.runtime.run(until=lambda now: runner.finished, duration=opts.max_sim_s)
+        outcome = {"Done": "completed", "Failed": "failed"}.get(runner.state, "aborted")
+    except Exception as exc:  # bring-up failure and the like: reported, nothing driven
+        logger.error("run failed: %s", exc)
+        error = str(exc)
+    finally:
+        drive.set_command(drive.command.stop(), False)
+        session.close()
+        journal.end_run(run_id, outcome)
+        journal.close()
+    summary = {
+        "mission": mission.name, "seed": opts.seed, "outcome": outcome,
+        "sim_time_s": round(session.clock.now(), 3), "wall_time_s": round(time.monotonic() - wall_start, 3),
+        "estimator": estimator_summary(session),
+        "waypoints": [r.as_json() for r in runner.results],
+        "faults": [f.as_json() for f in executive.faults],
+        "can": session.link.counters.as_json(),
+        "run_id": run_id, "resumed": progress is not None, "mission_state": runner.state,
+        "transitions": [{"t_s": round(t.t, 3), "machine": t.machine, "from": t.source, "to": t.dest, "cause": t.cause}
+                        for t in executive.transitions],
+    }
+    if error:
+        summary["error"] = error
+    return summary
+
+
+def _open_pad(robot: RobotConfig, opts: RunOptions, session) -> Gamepad | None:
+    if session.sim is not None and robot.pad.device == "sim":
+        from .sim.pad import SimPad
+
+        return Gamepad(robot.pad, SimPad(robot.pad, opts.pad_script or [], session.clock.now))
+    if robot.pad.device == "sim":
+        return None  # real robot, no pad configured: the run is started and stopped from here
+    return Gamepad.open(robot.pad)
+
+
+def estimator_summary(session) -> dict:
+    """Estimate against truth (where the truth is known: a simulated run) and the gate counts."""
+    localiser = session.localiser
+    health = localiser.ekf.health
+    out = {"position_rmse_m": None, "heading_rmse_deg": None, "gps_raw_rmse_m": None,
+           "gps_accepted": health.gps_accepted, "gps_rejected": health.gps_rejected}
+    truth = getattr(session.sim, "truth_log", None)
+    if truth:
+        by_time = {round(t, 4): pose for t, pose in truth}
+        pos, head = [], []
+        for t, x, y, yaw in localiser.log.estimates:
+            pose = by_time.get(round(t, 4))
+            if pose is not None:
+                pos.append(math.hypot(x - pose.x, y - pose.y))
+                head.append(math.degrees(wrap(yaw - pose.yaw)))
+        out["position_rmse_m"] = _round(rmse(pos), 4)
+        out["heading_rmse_deg"] = _round(rmse(head), 3)
+    if session.sim is not None and session.sim.gps is not None:
+        out["gps_raw_rmse_m"] = _round(rmse([math.hypot(ex, ey) for _, ex, ey in session.sim.gps.raw_errors]), 4)
+    return out
+
+
+def _round(value, digits):
+    return None if value is None else round(value, digits)
+
+
+def default_db() -> Path:
+    return Path("runs") / "missionbot.db"
