@@ -53,7 +53,12 @@ def _parser() -> argparse.ArgumentParser:
     simhw.add_argument("--scenario", default=None, help="start pose and GPS/IMU error models")
 
     diagram = sub.add_parser("diagram", help="print a state machine as mermaid")
-    diagram.add_argument("machine", choices=["node", "nmt", "mode", "mission"])
+    diagram.add_argument("machine", choices=["node", "nmt", "cia402", "mode", "mission"])
+
+    records = sub.add_parser("records", help="list the measurement records of the journal")
+    records.add_argument("--db", default="runs/missionbot.db")
+    records.add_argument("--csv", action="store_true")
+    records.add_argument("--mission", default=None)
 
     cli_can.add_parser(sub)
     cli_sensors.add_parsers(sub)
@@ -146,14 +151,40 @@ def _cmd_sim_hw(args) -> int:
 
 
 def _cmd_diagram(args) -> int:
-    from .fsm import cia402, nmt
+    from .fsm import cia402, mission, modes, nmt
 
-    if args.machine in ("mode", "mission"):
-        print(f"the {args.machine} machine arrives with the mission executive", file=sys.stderr)
+    drawings = {"mode": [modes.diagram], "mission": [mission.diagram], "nmt": [nmt.diagram],
+                "cia402": [cia402.diagram], "node": [nmt.diagram, cia402.diagram]}
+    print("\n\n".join(draw() for draw in drawings[args.machine]))
+    return EXIT_OK
+
+
+def _cmd_records(args) -> int:
+    import csv
+
+    from .record.journal import Journal
+
+    if not Path(args.db).exists():
+        print(f"{args.db}: no journal yet (run a mission first)", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(nmt.diagram())
-    print()
-    print(cia402.diagram())
+    journal = Journal(args.db)
+    rows = journal.measurements(args.mission)
+    journal.close()
+    columns = ["id", "run_id", "mission", "waypoint_id", "status", "start_utc", "end_utc", "duration_s",
+               "measured_s", "x", "y", "heading_deg", "park_error_m", "park_error_deg", "chamber"]
+    if args.csv:
+        writer = csv.DictWriter(sys.stdout, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+        return EXIT_OK
+    print(f"{'id':>4} {'run':>4} {'mission':12s} {'waypoint':10s} {'status':11s} {'measured':>9s} "
+          f"{'x':>8s} {'y':>8s} {'park cm':>8s} started")
+    for r in rows:
+        park = "" if r["park_error_m"] is None else f"{r['park_error_m'] * 100:8.1f}"
+        x = "" if r["x"] is None else f"{r['x']:8.2f}"
+        y = "" if r["y"] is None else f"{r['y']:8.2f}"
+        print(f"{r['id']:4d} {r['run_id']:4d} {r['mission'][:12]:12s} {r['waypoint_id'][:10]:10s} {r['status']:11s} "
+              f"{r['measured_s'] or 0:8.1f}s {x:>8s} {y:>8s} {park:>8s} {r['start_utc']}")
     return EXIT_OK
 
 
@@ -170,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_sim_hw(args)
         if args.command == "diagram":
             return _cmd_diagram(args)
+        if args.command == "records":
+            return _cmd_records(args)
         if args.command == "gps":
             return cli_sensors.gps_watch(args)
         if args.command == "imu":
@@ -179,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (CanSpecError, cli_can.UsageError) as exc:
+    except (CanSpecError, cli_can.UsageError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

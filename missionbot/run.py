@@ -24,6 +24,10 @@ from .session import open_session
 logger = logging.getLogger(__name__)
 
 
+class NothingToResume(ValueError):
+    pass
+
+
 @dataclass
 class RunOptions:
     can_spec: str | None = None
@@ -38,6 +42,7 @@ class RunOptions:
     db: str = "runs/missionbot.db"
     resume: bool = False
     wait_for_pad: bool = False
+    observer: object = None  # observer(now, session, executive) after each control tick (tests, tools)
 
 
 def wrap(angle: float) -> float:
@@ -51,6 +56,10 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                            imu_device=opts.imu_device)
     journal = Journal(opts.db)
     progress = journal.load_progress(mission.name) if opts.resume else None
+    if opts.resume and progress is None:
+        journal.close()
+        session.close()
+        raise NothingToResume(f"{mission.source}: nothing to resume for mission {mission.name!r} in {opts.db}")
     if not opts.resume:
         journal.clear_progress(mission.name)
     run_id = journal.start_run(mission.name, mission.source, robot.name, opts.seed,
@@ -82,6 +91,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
         drive.tick(now)
+        if opts.observer is not None:
+            opts.observer(now, session, executive)
 
     wall_start = time.monotonic()
     outcome, error = "failed", None
@@ -119,7 +130,8 @@ def _open_pad(robot: RobotConfig, opts: RunOptions, session) -> Gamepad | None:
     if session.sim is not None and robot.pad.device == "sim":
         from .sim.pad import SimPad
 
-        return Gamepad(robot.pad, SimPad(robot.pad, opts.pad_script or [], session.clock.now))
+        session.sim.pad = SimPad(robot.pad, opts.pad_script or [], session.clock.now)
+        return Gamepad(robot.pad, session.sim.pad)
     if robot.pad.device == "sim":
         return None  # real robot, no pad configured: the run is started and stopped from here
     return Gamepad.open(robot.pad)

@@ -7,15 +7,14 @@ from pathlib import Path
 from typing import Literal, Optional
 
 from .messages import Side
-from .yamlsource import ConfigError, bind, load_yaml
+from .yamlsource import bind, load_yaml
 
 logger = logging.getLogger(__name__)
 
 FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
                     "gps_jump", "gps_dropout", "nmea_corruption", "imu_stop", "imu_corruption", "pad_loss"]
-# what the simulation can inject so far; the others arrive with the GPS, IMU and pad simulations
-SUPPORTED_FAULTS = {"heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss"}
 NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss"}
+NEEDS_DURATION = {"gps_dropout", "imu_stop"}
 
 
 @dataclass(frozen=True)
@@ -67,6 +66,12 @@ class FaultSpec:
             return "fault", "emcy needs fault: overtemperature, rpdo_timeout or generic"
         if self.duration_s is not None and self.duration_s <= 0:
             return "duration_s", "must be positive"
+        if self.kind in NEEDS_DURATION and self.duration_s is None:
+            return "duration_s", f"{self.kind} needs duration_s"
+        if self.kind in ("nmea_corruption", "imu_corruption") and not 0.0 < self.rate <= 0.5:
+            return "rate", "byte corruption rate must be within 0..0.5 (e.g. 0.01)"
+        if self.kind == "gps_jump" and not (self.dx_m or self.dy_m):
+            return "dx_m", "a gps_jump needs dx_m and/or dy_m"
         return None
 
 
@@ -80,10 +85,4 @@ class Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    data = load_yaml(path)
-    scenario = bind(Scenario, data, path)
-    for i, fault in enumerate(scenario.faults):
-        if fault.kind not in SUPPORTED_FAULTS:
-            raise ConfigError(path, data["faults"].line_of(i), f"faults[{i}].kind",
-                              f"{fault.kind} cannot be injected yet (supported: {', '.join(sorted(SUPPORTED_FAULTS))})")
-    return scenario
+    return bind(Scenario, load_yaml(path), path)

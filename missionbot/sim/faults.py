@@ -60,4 +60,16 @@ class FaultInjector:
             for adapter in list(self.sim.hub.adapters):
                 if hasattr(adapter, "set_bus_off"):
                     adapter.set_bus_off(on)
+        elif fault.kind == "gps_jump" and self.sim.gps is not None:
+            self.sim.gps.offset = [fault.dx_m, fault.dy_m] if on else [0.0, 0.0]
+        elif fault.kind == "gps_dropout" and self.sim.gps is not None:
+            self.sim.gps.dropout_until = float("inf") if on else -1.0
+        elif fault.kind == "nmea_corruption" and self.sim.gps is not None:
+            self.sim.gps.corruption_rate = fault.rate if on else 0.0
+        elif fault.kind == "imu_stop" and self.sim.imu is not None:
+            self.sim.imu.stopped_until = float("inf") if on else -1.0
+        elif fault.kind == "imu_corruption" and self.sim.imu is not None:
+            self.sim.imu.corruption_rate = fault.rate if on else 0.0
+        elif fault.kind == "pad_loss" and self.sim.pad is not None:
+            self.sim.pad.force_lost(on)
         logger.info("fault %s %s", fault.kind, "on" if on else "off")

@@ -75,6 +75,11 @@ class SimPad:
                     self._timeline.append((step.at_s + step.reconnect_s, "lost", False))
         self._timeline.sort(key=lambda e: e[0])
         self._lost = False
+        self._forced_lost = False
+
+    def force_lost(self, lost: bool) -> None:
+        """Scenario fault injection: the pad vanishes (and comes back when ``lost`` is False)."""
+        self._forced_lost = lost
 
     def read_events(self) -> list[tuple[int, int, int]]:
         now = self.now()
@@ -90,6 +95,6 @@ class SimPad:
                     evdev_value = int(round(-value * self.cfg.axis_range if stick.endswith("_y")
                                             else value * self.cfg.axis_range))
                     events.append((EV_ABS, self.cfg.axes[stick], evdev_value))
-        if self._lost:
+        if self._lost or self._forced_lost:
             raise OSError(errno.ENODEV, "No such device")
         return events + [(EV_SYN, 0, 0)] if events else []

@@ -38,6 +38,7 @@ class SimRobot:
         self.chamber = SimChamber(robot.chamber.travel_s)
         self.gps = None  # SimGps, attached by the session when the GPS is simulated
         self.imu = None  # SimImu
+        self.pad = None  # SimPad
 
     def sensor_rng(self) -> random.Random:
         return random.Random(self.rng.randrange(1 << 30))

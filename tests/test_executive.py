@@ -1,0 +1,162 @@
+"""The drive-mode and mission tables walked transition by transition, and the executive end to
+end on the simulated robot: override and resume, heartbeat loss, GPS hold, pad loss."""
+import math
+from pathlib import Path
+
+import pytest
+
+from missionbot.fsm import mission as m
+from missionbot.fsm import modes
+from missionbot.mission import load_mission
+from missionbot.record.journal import Journal
+from missionbot.run import RunOptions, run_mission
+from missionbot.scenario import FaultSpec, Scenario
+from missionbot.messages import Side
+from missionbot.sim.pad import PadStep
+
+ROOT = Path(__file__).resolve().parent.parent
+DEMO = ROOT / "missions" / "demo.yaml"
+
+
+def _pairs(transitions):
+    for t in transitions:
+        sources = t["source"] if isinstance(t["source"], list) else [t["source"]]
+        for source in sources:
+            yield t["trigger"], source, t["dest"]
+
+
+@pytest.mark.parametrize("trigger,source,dest", list(_pairs(modes.TRANSITIONS)))
+def test_mode_every_transition(trigger, source, dest):
+    mode = modes.DriveMode()
+    mode.machine.set_state(source)
+    mode.auto_allowed_now = mode.cause_gone_now = True
+    assert mode.fire(trigger) and mode.state == dest
+
+
+def test_mode_guards_hold():
+    mode = modes.DriveMode()
+    assert not mode.fire("request_auto") and mode.state == modes.IDLE  # not allowed (sticks, health)
+    mode.fire("fault")
+    assert not mode.fire("acknowledge") and mode.state == modes.FAULT  # cause not gone: stays latched
+    assert not mode.fire("request_manual")  # no driving by hand out of a fault
+    mode.cause_gone_now = True
+    assert mode.fire("acknowledge") and mode.state == modes.IDLE
+
+
+@pytest.mark.parametrize("trigger,source,dest", list(_pairs(m.TRANSITIONS)))
+def test_mission_every_transition(trigger, source, dest):
+    state = m.MissionState(initial=source)
+    state.fire(trigger)
+    assert state.state == dest
+
+
+def test_mission_refuses_what_the_table_lacks():
+    state = m.MissionState()
+    with pytest.raises(RuntimeError):
+        state.fire("arrived")
+    assert all("_" not in s for s in m.STATES)  # transitions would nest an underscored name
+
+
+def run(tmp_path, mission=DEMO, scenario=None, pad=None, observer=None, **kw):
+    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=scenario, pad_script=pad, observer=observer,
+                      max_sim_s=kw.pop("max_sim_s", 300.0), **kw)
+    return run_mission(load_mission(mission), load_robot(), opts)
+
+
+def load_robot():
+    from missionbot.config import load_robot as load
+
+    return load("field")
+
+
+def moves(t):
+    return [(x["from"], x["to"], x["cause"]) for x in t]
+
+
+def test_override_mid_navigation_then_resume(tmp_path):
+    pad = [PadStep(at_s=3.0, press="b"), PadStep(at_s=3.5, hold=["lb"], left_y=0.6, right_x=0.5, duration_s=2.0),
+           PadStep(at_s=7.0, press="a")]
+    summary = run(tmp_path, pad=pad)
+    assert summary["outcome"] == "completed"
+    steps = moves(summary["transitions"])
+    assert ("Navigate", "Paused", "manual override") in steps
+    assert ("Auto", "Manual", "B: manual override") in steps and ("Manual", "Auto", "A: auto") in steps
+    assert any(a == "Resuming" and b == "Navigate" for a, b, _ in steps)
+    assert all(w["arrived"] and w["measured"] and w["park_error_true_m"] <= 0.05 for w in summary["waypoints"])
+
+
+def test_override_mid_measurement_raises_the_chamber_first_and_redoes(tmp_path):
+    seen = {"moved_with_chamber_down": False, "manual_moved": False}
+
+    def observer(now, session, executive):
+        moving = abs(session.sim.world.v) > 0.02 or abs(session.sim.world.omega) > 0.02
+        if moving and not session.sim.chamber.is_up:
+            seen["moved_with_chamber_down"] = True
+        if moving and executive.mode.state == "Manual":
+            seen["manual_moved"] = True
+
+    pad = [PadStep(at_s=20.0, press="b"), PadStep(at_s=20.5, hold=["lb"], left_y=0.5, duration_s=8.0),
+           PadStep(at_s=30.0, press="a")]
+    summary = run(tmp_path, pad=pad, observer=observer)
+    assert summary["outcome"] == "completed"
+    assert seen["manual_moved"] and not seen["moved_with_chamber_down"]
+    journal = Journal(tmp_path / "journal.db")
+    plot1 = [r for r in journal.measurements("demo") if r["waypoint_id"] == "plot-1"]
+    assert [r["status"] for r in plot1] == ["interrupted", "completed"]
+    assert 0 < plot1[0]["measured_s"] < 10 and plot1[1]["measured_s"] == pytest.approx(10.0, abs=0.06)
+    assert ("Measure", "Paused", "manual override") in moves(summary["transitions"])
+
+
+def test_heartbeat_loss_mid_leg_stops_latches_and_resumes_on_acknowledge(tmp_path):
+    scenario = Scenario(faults=[FaultSpec(at_s=3.0, kind="heartbeat_loss", node=Side.LEFT, duration_s=1.0)])
+    stops = []
+
+    def observer(now, session, executive):
+        if 3.0 <= now <= 6.0 and executive.mode.state == "Fault":
+            stops.append(session.drive.last_sent[Side.RIGHT][1])
+
+    pad = [PadStep(at_s=5.0, press="a"), PadStep(at_s=6.0, press="start"), PadStep(at_s=6.5, press="a")]
+    summary = run(tmp_path, scenario=scenario, pad=pad, observer=observer)
+    assert summary["outcome"] == "completed"
+    assert stops and all(rpm == 0 for rpm in stops)  # both nodes at zero while the fault stands
+    steps = moves(summary["transitions"])
+    assert any(a == "Auto" and b == "Fault" for a, b, _ in steps)
+    assert any(a == "Navigate" and b == "Paused" and c.startswith("fault") for a, b, c in steps)
+    # A at 5 s is refused: the fault is latched until Start acknowledges it
+    assert [(a, b) for a, b, _ in steps if b == "Auto"].count(("Idle", "Auto")) == 2  # start, and after ack
+    assert summary["faults"][0]["kind"] == "heartbeat_loss"
+
+
+def test_gps_hold_and_automatic_resume(tmp_path):
+    scenario = Scenario(faults=[FaultSpec(at_s=3.0, kind="gps_dropout", duration_s=8.0)])
+    summary = run(tmp_path, scenario=scenario)
+    assert summary["outcome"] == "completed"
+    steps = moves(summary["transitions"])
+    hold = next(t for t in summary["transitions"] if t["cause"] == "localisation unhealthy")
+    assert 6.0 <= hold["t_s"] <= 7.0  # the last fix at 3 s, unhealthy after 3 s without one
+    resumed = next(t for t in summary["transitions"] if t["from"] == "Paused" and t["t_s"] > hold["t_s"])
+    assert 11.0 <= resumed["t_s"] <= 13.0  # by itself, once fixes are back and good
+    assert ("Paused", "Resuming", "resume") in steps
+
+
+def test_pad_lost_in_manual_stops_within_100_ms(tmp_path):
+    commands = []
+
+    def observer(now, session, executive):
+        commands.append((now, session.drive.command.v, session.drive.enable))
+
+    pad = [PadStep(at_s=2.0, press="b"), PadStep(at_s=2.5, hold=["lb"], left_y=0.8, duration_s=5.0),
+           PadStep(at_s=4.0, disconnect=True)]
+    summary = run(tmp_path, pad=pad, observer=observer, max_sim_s=8.0)
+    driving = [c for c in commands if 3.0 <= c[0] < 4.0]
+    assert driving and all(v > 0.3 and enable for _, v, enable in driving)
+    after = [c for c in commands if c[0] >= 4.0 + 0.1]
+    assert after and all(v == 0.0 and not enable for _, v, enable in after)
+    assert summary["outcome"] == "aborted"  # nobody came back to finish it
+
+
+def test_resume_without_progress_is_refused(tmp_path):
+    from missionbot.run import NothingToResume
+
+    with pytest.raises(NothingToResume, match="nothing to resume"):
+        run(tmp_path, resume=True)
