@@ -43,6 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--db", default="runs/missionbot.db", help="the robot's journal (SQLite)")
     run.add_argument("--wait-for-pad", action="store_true", help="start in Idle; the pad's A starts the mission")
     run.add_argument("--no-record", action="store_true", help="write no rerun recording")
+    run.add_argument("--record", dest="record_path", default=None, help="the recording's path (default runs/…rrd)")
+    run.add_argument("--view", action="store_true", help="stream the recording live to a rerun viewer")
 
     validate = sub.add_parser("validate", help="check mission, robot or scenario files")
     validate.add_argument("files", nargs="+")
@@ -78,7 +80,8 @@ def _cmd_run(args) -> int:
     opts = RunOptions(can_spec=args.can_spec, gps_device=args.gps_device, imu_device=args.imu_device,
                       seed=args.seed, realtime=args.realtime, scenario=scenario, pad_script=pad_script,
                       can_log=args.can_log, max_sim_s=args.max_sim_s, db=args.db, resume=args.resume,
-                      wait_for_pad=args.wait_for_pad)
+                      wait_for_pad=args.wait_for_pad, record=not args.no_record, record_path=args.record_path,
+                      view=args.view)
     summary = run_mission(mission, robot, opts)
     text = json.dumps(summary, indent=2)
     if args.summary:

@@ -43,6 +43,9 @@ class RunOptions:
     resume: bool = False
     wait_for_pad: bool = False
     observer: object = None  # observer(now, session, executive) after each control tick (tests, tools)
+    record: bool = True
+    record_path: str | None = None  # default runs/<mission>-<run id>.rrd
+    view: bool = False  # also stream the recording live to a viewer
 
 
 def wrap(angle: float) -> float:
@@ -74,6 +77,12 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     pad = _open_pad(robot, opts, session)
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
+    recorder = None
+    if opts.record:
+        from .record.recorder import Recorder
+
+        path = opts.record_path or str(Path(opts.db).parent / f"{mission.name}-{run_id}.rrd")
+        recorder = Recorder(path, f"{mission.name}-{run_id}", mission, live=opts.view)
     injector = None
     if sim is not None and scenario.faults:
         from .sim.faults import FaultInjector
@@ -91,6 +100,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
         drive.tick(now)
+        if recorder is not None:
+            recorder.observe(now, session, executive)
         if opts.observer is not None:
             opts.observer(now, session, executive)
 
@@ -123,6 +134,9 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     }
     if error:
         summary["error"] = error
+    if recorder is not None:
+        recorder.finish(session.clock.now(), summary, mission)
+        summary["recording"] = str(recorder.path)
     return summary
 
 

@@ -1,0 +1,227 @@
+"""The run's rerun recording (runs/<run-id>.rrd, no viewer needed), with a blueprint: true and
+estimated trajectories and the current pose, GPS fixes with their σ, waypoints with tolerance
+circles and the parking results, the mode and mission machines as state lanes plus a text log of
+every transition with its cause, motor speed commanded and actual, Iq/Id, battery current and
+voltage, heatsink temperature, CAN events and pad input.
+
+rerun is imported only here, and this module only when a run records. Time series are buffered
+and sent in columns every few simulated seconds: a log call per value per tick would cost more
+than the simulation itself."""
+from __future__ import annotations
+
+import logging
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from ..messages import Side
+
+logger = logging.getLogger(__name__)
+
+TIMELINE = "sim_time"
+FLUSH_EVERY_S = 10.0
+POSE_EVERY_S = 0.5
+WAYPOINT_COLOUR = (40, 180, 60)
+TRUE_COLOUR, ESTIMATE_COLOUR, GPS_COLOUR = (230, 60, 40), (40, 110, 230), (120, 120, 120)
+
+
+def blueprint():
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin="world", name="field"),
+            rrb.Vertical(
+                rrb.StateTimelineView(origin="fsm", name="machines"),
+                rrb.TimeSeriesView(origin="drive", name="drive"),
+                rrb.TextLogView(origin="log", name="transitions and events"),
+                row_shares=[1, 2, 1.5],
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+class Recorder:
+    def __init__(self, path: str | Path, run_name: str, mission, live: bool = False):
+        import rerun as rr
+
+        self.rr = rr
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.rec = rr.RecordingStream("missionbot", recording_id=run_name)
+        sinks = [rr.FileSink(str(self.path))]
+        if live:
+            sinks.append(rr.GrpcSink())  # a viewer started with `rerun` (it listens on 127.0.0.1)
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint())
+        self.series: dict[str, tuple[list, list]] = defaultdict(lambda: ([], []))
+        self.points: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
+        self._chamber_state = None
+        self._flushed_at = 0.0
+        self._pose_at = -1.0
+        self._transitions = 0
+        self._faults = 0
+        self._fixes = 0
+        self.truth: list[tuple[float, float]] = []
+        self.estimate: list[tuple[float, float]] = []
+        self._log_static(mission)
+
+    def _log_static(self, mission) -> None:
+        rr = self.rr
+        wps = mission.waypoints
+        self.rec.log("world/waypoints", rr.Points2D([(w.x, w.y) for w in wps], radii=[w.tolerance_m for w in wps],
+                                                    labels=[w.id for w in wps], colors=WAYPOINT_COLOUR),
+                     static=True)
+        self.rec.log("world/waypoints/heading", rr.Arrows2D(
+            origins=[(w.x, w.y) for w in wps], vectors=[(0.6 * math.cos(w.yaw), 0.6 * math.sin(w.yaw)) for w in wps],
+            colors=WAYPOINT_COLOUR), static=True)
+        if mission.boundary:
+            self.rec.log("world/boundary", rr.LineStrips2D([list(mission.boundary) + [mission.boundary[0]]]),
+                         static=True)
+
+    def _add(self, path: str, t: float, value: float) -> None:
+        times, values = self.series[path]
+        times.append(t)
+        values.append(value)
+
+    def _add_point(self, path: str, t: float, xy, radius: float, colour) -> None:
+        times, positions, radii, colours = self.points[path]
+        times.append(t)
+        positions.append(xy)
+        radii.append(radius)
+        colours.append(colour)
+
+    def _set_time(self, t: float) -> None:
+        self.rec.set_time(TIMELINE, duration=t)
+
+    def observe(self, now: float, session, executive) -> None:
+        """Called after each control tick."""
+        drive, sim, localiser = session.drive, session.sim, session.localiser
+        tick = int(round(now * 20))
+        for side, node in drive.nodes.items():
+            name = side.value
+            sent = drive.last_sent.get(side)
+            if tick % 2 == 0:  # 10 Hz of speed, 5 Hz of electrics
+                if sent is not None:
+                    self._add(f"drive/rpm/{name}/commanded", now, float(sent[1]))
+                if node.feedback is not None:
+                    self._add(f"drive/rpm/{name}/actual", now, node.feedback.motor_rpm)
+            power = node.power_reading
+            if power is not None and tick % 4 == 0:
+                self._add(f"drive/current/{name}/iq", now, power.iq)
+                self._add(f"drive/current/{name}/id", now, power.id)
+                self._add(f"drive/battery/{name}/current", now, power.battery_current)
+                self._add(f"drive/battery/{name}/voltage", now, power.capacitor_voltage)
+                self._add(f"drive/heatsink/{name}", now, power.heatsink_temperature)
+        pad = executive.pad
+        if pad is not None and pad.state.connected and tick % 4 == 0:
+            self._add("drive/pad/linear", now, pad.axis(pad.cfg.linear_axis))
+            self._add("drive/pad/angular", now, pad.axis(pad.cfg.angular_axis))
+            self._add("drive/pad/enable", now, float(pad.cfg.enable_button in pad.state.held))
+        if sim is not None:
+            self.truth.append((sim.true_pose.x, sim.true_pose.y))
+        ekf = localiser.ekf if localiser is not None else None
+        if ekf is not None and ekf.initialised:
+            self.estimate.append((ekf.pose.x, ekf.pose.y))
+        self._log_events(now, executive, localiser)
+        if now - self._pose_at >= POSE_EVERY_S:
+            self._pose_at = now
+            self._log_poses(now, sim, ekf)
+        if now - self._flushed_at >= FLUSH_EVERY_S:
+            self.flush(now)
+
+    def _log_poses(self, now: float, sim, ekf) -> None:
+        if sim is not None:
+            p = sim.true_pose
+            self._add_point("world/robot/true", now, (p.x, p.y), 0.15, TRUE_COLOUR)
+            chamber = "up" if sim.chamber.is_up else "down" if sim.chamber.is_down else "moving"
+            if chamber != self._chamber_state:
+                self._chamber_state = chamber
+                self._set_time(now)
+                self.rec.log("fsm/chamber", self.rr.StateChange(state=chamber))
+        if ekf is not None and ekf.initialised:
+            p = ekf.pose
+            self._add_point("world/robot/estimate", now, (p.x, p.y), 0.12, ESTIMATE_COLOUR)
+
+    def _log_events(self, now: float, executive, localiser) -> None:
+        rr = self.rr
+        transitions = executive.transitions
+        if len(transitions) > self._transitions:
+            for t in transitions[self._transitions:]:
+                self._set_time(t.t)
+                self.rec.log(f"fsm/{t.machine}", rr.StateChange(state=t.dest))
+                self.rec.log("log/transitions", rr.TextLog(f"{t.machine}: {t.source} → {t.dest} ({t.cause})",
+                                                           level="INFO"))
+            self._transitions = len(transitions)
+        if len(executive.faults) > self._faults:
+            for f in executive.faults[self._faults:]:
+                self._set_time(f.t)
+                self.rec.log("log/events", rr.TextLog(f"{f.source}: {f.kind.value}: {f.text}", level="WARN"))
+            self._faults = len(executive.faults)
+        if localiser is not None and localiser.log is not None and len(localiser.log.fixes) > self._fixes:
+            fixes = localiser.log.fixes[self._fixes:]
+            self._fixes = len(localiser.log.fixes)
+            for t, x, y, sigma, accepted in fixes:
+                self._add_point("world/gps", t, (x, y), max(sigma, 0.02), GPS_COLOUR if accepted else (250, 160, 0))
+
+    def flush(self, now: float) -> None:
+        rr = self.rr
+        for path, (times, values) in self.series.items():
+            if times:
+                rr.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))],
+                                columns=rr.Scalars.columns(scalars=np.asarray(values)), recording=self.rec)
+                times.clear()
+                values.clear()
+        for path, (times, positions, radii, colours) in self.points.items():
+            if times:
+                rr.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))],
+                                columns=rr.Points2D.columns(positions=np.asarray(positions), radii=np.asarray(radii),
+                                                            colors=np.asarray(colours, dtype=np.uint8)),
+                                recording=self.rec)
+                for column in (times, positions, radii, colours):
+                    column.clear()
+        self._flushed_at = now
+
+    def finish(self, now: float, summary: dict, mission) -> None:
+        rr = self.rr
+        self.flush(now)
+        self._set_time(now)
+        if self.truth:
+            self.rec.log("world/path/true", rr.LineStrips2D([self.truth[::5]], colors=TRUE_COLOUR, radii=0.03))
+        if self.estimate:
+            self.rec.log("world/path/estimate", rr.LineStrips2D([self.estimate[::5]], colors=ESTIMATE_COLOUR,
+                                                                radii=0.02))
+        parked = [(wp, r) for wp, r in zip(mission.waypoints, summary["waypoints"]) if r["arrived"]]
+        if parked:
+            self.rec.log("world/parking", rr.Points2D(
+                [(wp.x, wp.y) for wp, _ in parked], radii=0.05,
+                labels=[f"{wp.id}: {r['park_error_est_m'] * 100:.1f} cm, {r['park_error_est_deg']:.1f}°"
+                        if r["park_error_est_m"] is not None else wp.id for wp, r in parked]))
+        self.rec.log("log/summary", rr.TextLog(f"outcome {summary['outcome']} after {now:.1f} s", level="INFO"))
+        self.rec.flush()
+        self.rec.disconnect()
+
+
+def read_recording(path: str | Path) -> dict[str, list[dict]]:
+    """Entity path → rows (each a dict of the chunk's columns): for tests and `missionbot report`."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    out: dict[str, list[dict]] = defaultdict(list)
+    for chunk in RrdReader(str(path)).stream():
+        batch = chunk.to_record_batch()
+        columns = {}
+        for name, column in zip(batch.schema.names, batch.columns):
+            if pa.types.is_duration(column.type) or pa.types.is_timestamp(column.type):  # seconds as floats
+                columns[name] = [None if v is None else v / 1e9 for v in column.cast(pa.int64()).to_pylist()]
+            else:
+                columns[name] = column.to_pylist()
+        for i in range(chunk.num_rows):
+            out[chunk.entity_path].append({k: v[i] for k, v in columns.items()})
+    return out
+
+
+__all__ = ["Recorder", "read_recording", "Side"]
