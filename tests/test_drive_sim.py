@@ -229,6 +229,9 @@ def test_can_log_writes_candump(robot, tmp_path):
     s.runtime.add("drive", 20, s.drive.tick)
     s.runtime.run(duration=0.5)
     s.close()
-    lines = path.read_text().splitlines()
+    raw = path.read_bytes()
+    bad = [i for i, b in enumerate(raw) if b > 0x7F]
+    assert not bad, f"non-ASCII bytes in the candump log at {bad[:5]}: {raw[max(0, bad[0] - 60):bad[0] + 20]!r}"
+    lines = raw.decode("ascii").splitlines()
     assert len(lines) > 20
     assert any(" can0 201#" in line or "201#" in line for line in lines)

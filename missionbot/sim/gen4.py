@@ -182,7 +182,7 @@ class SimGen4:
             if self.nmt_state == NMT_OPERATIONAL:
                 self._receive_rpdo(self._rx_dispatch[can_id], msg.data)
         elif can_id == 0x700 + self._consumer_node and self._consumer_ms:
-            self._master_heard_at = self.now
+            self._master_heard_at = self.hub.now()  # the bus clock: frames arrive between ticks too
 
     def _nmt_command(self, command: int) -> None:
         if command in (NMT_RESET_NODE, NMT_RESET_COMMUNICATION):
@@ -190,12 +190,12 @@ class SimGen4:
         elif command in NMT_COMMAND_STATE and self.nmt_state != NMT_INITIALISING:
             self.nmt_state = NMT_COMMAND_STATE[command]
             if self.nmt_state == NMT_OPERATIONAL:
-                self._last_rpdo_at = self.now
+                self._last_rpdo_at = self.hub.now()
             logger.debug("%s: NMT state 0x%02X", self.name, self.nmt_state)
 
     def _receive_rpdo(self, pdo: _Pdo, data: bytes) -> None:
         offset = 0
-        self._last_rpdo_at = self.now
+        self._last_rpdo_at = self.hub.now()
         self.rpdo_count += 1
         for index, sub, size in pdo.entries:
             if offset + size > len(data):
