@@ -57,6 +57,14 @@ def _parser() -> argparse.ArgumentParser:
     diagram = sub.add_parser("diagram", help="print a state machine as mermaid")
     diagram.add_argument("machine", choices=["node", "nmt", "cia402", "mode", "mission"])
 
+    review = sub.add_parser("review", help="open a run's recording in the rerun viewer")
+    review.add_argument("recording")
+    review.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
+
+    report = sub.add_parser("report", help="table per waypoint and a PNG of a run")
+    report.add_argument("run", help="the run's .json summary, .rrd recording or their stem")
+    report.add_argument("--png", default=None)
+
     records = sub.add_parser("records", help="list the measurement records of the journal")
     records.add_argument("--db", default="runs/missionbot.db")
     records.add_argument("--csv", action="store_true")
@@ -162,6 +170,36 @@ def _cmd_diagram(args) -> int:
     return EXIT_OK
 
 
+def _cmd_review(args) -> int:
+    import shutil
+    import subprocess
+
+    if not Path(args.recording).exists():
+        print(f"{args.recording}: no such recording", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    viewer = shutil.which("rerun")
+    if viewer is None:
+        print("the rerun viewer is not installed (pip install rerun-sdk)", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    command = [viewer, args.recording]
+    if args.web:
+        command = [viewer, "--web-viewer", "--bind", "127.0.0.1", args.recording]
+    return subprocess.call(command)
+
+
+def _cmd_report(args) -> int:
+    from .record.report import report
+
+    try:
+        text, png = report(args.run, args.png)
+    except FileNotFoundError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(text)
+    print(f"wrote {png}")
+    return EXIT_OK
+
+
 def _cmd_records(args) -> int:
     import csv
 
@@ -206,6 +244,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_diagram(args)
         if args.command == "records":
             return _cmd_records(args)
+        if args.command == "review":
+            return _cmd_review(args)
+        if args.command == "report":
+            return _cmd_report(args)
         if args.command == "gps":
             return cli_sensors.gps_watch(args)
         if args.command == "imu":

@@ -4,6 +4,7 @@ Wires the session (clock, CAN drive, GPS, IMU, localiser), the pad, the journal 
 executive into the tick loop, and writes the run summary."""
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time
@@ -137,6 +138,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     if recorder is not None:
         recorder.finish(session.clock.now(), summary, mission)
         summary["recording"] = str(recorder.path)
+        # the summary beside the recording, for `missionbot report`
+        recorder.path.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 

@@ -1,0 +1,95 @@
+"""`missionbot report RUN`: a table per waypoint (errors, times, faults) and a PNG of the run
+(paths, GPS fixes, waypoints, parking results), from the run's summary and recording."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+
+def locate(run: str) -> tuple[Path, Path | None]:
+    """RUN as the summary (.json), the recording (.rrd) or their common stem."""
+    path = Path(run)
+    stem = path.with_suffix("") if path.suffix in (".json", ".rrd") else path
+    summary, recording = stem.with_suffix(".json"), stem.with_suffix(".rrd")
+    if not summary.exists():
+        raise FileNotFoundError(f"{summary}: no run summary (runs write one beside their recording)")
+    return summary, recording if recording.exists() else None
+
+
+def table(summary: dict) -> str:
+    lines = [f"mission {summary['mission']} — {summary['outcome']} in {summary['sim_time_s']:.1f} s "
+             f"(seed {summary['seed']}, run {summary.get('run_id')})",
+             f"{'waypoint':12s} {'arrived':8s} {'measured':9s} {'time s':>8s} {'est cm':>7s} {'est °':>6s} "
+             f"{'true cm':>8s} {'true °':>7s} {'tries':>5s}"]
+
+    def cell(value, scale=1.0, fmt="7.1f"):
+        return f"{'—':>{fmt.split('.')[0]}s}" if value is None else format(value * scale, fmt)
+
+    for wp in summary["waypoints"]:
+        lines.append(f"{wp['id'][:12]:12s} {'yes' if wp['arrived'] else 'no':8s} {'yes' if wp['measured'] else 'no':9s} "
+                     f"{cell(wp['time_s'], 1, '8.1f')} {cell(wp['park_error_est_m'], 100)} "
+                     f"{cell(wp['park_error_est_deg'], 1, '6.2f')} {cell(wp['park_error_true_m'], 100, '8.1f')} "
+                     f"{cell(wp['park_error_true_deg'], 1, '7.2f')} {wp.get('attempts', 0):5d}")
+    est = summary["estimator"]
+    if est.get("position_rmse_m") is not None:
+        lines.append(f"estimator: position RMSE {est['position_rmse_m'] * 100:.1f} cm, heading RMSE "
+                     f"{est['heading_rmse_deg']:.2f}°, GPS accepted {est['gps_accepted']} rejected {est['gps_rejected']}")
+    lines.append(f"faults: {len(summary['faults'])}")
+    for f in summary["faults"]:
+        lines.append(f"  {f['t_s']:8.2f} s  {f['source']:8s} {f['kind']:15s} {f['text']}")
+    return "\n".join(lines)
+
+
+def plot(summary: dict, recording: Path | None, png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .recorder import read_recording
+
+    fig, ax = plt.subplots(figsize=(8, 8))
+    if recording is not None:
+        data = read_recording(recording)
+
+        def xy(entity):
+            points = [row["Points2D:positions"][0] for row in data.get(entity, []) if row.get("Points2D:positions")]
+            return ([p[0] for p in points], [p[1] for p in points]) if points else ([], [])
+
+        gx, gy = xy("/world/gps")
+        ax.scatter(gx, gy, s=4, color="0.6", label="GPS fixes")
+        tx, ty = xy("/world/robot/true")
+        ax.plot(tx, ty, color="tab:red", lw=1.2, label="true path")
+        ex, ey = xy("/world/robot/estimate")
+        ax.plot(ex, ey, color="tab:blue", lw=1.0, ls="--", label="estimate")
+        for row in data.get("/world/waypoints", []):
+            for (x, y), r, label in zip(row["Points2D:positions"], row["Points2D:radii"], row["Points2D:labels"]):
+                ax.add_patch(plt.Circle((x, y), max(r, 0.05), color="tab:green", fill=False))
+                ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6), fontsize=8)
+        for row in data.get("/world/waypoints/heading", []):
+            for (x, y), (dx, dy) in zip(row["Arrows2D:origins"], row["Arrows2D:vectors"]):
+                ax.arrow(x, y, dx, dy, color="tab:green", width=0.03)
+        for row in data.get("/world/parking", []):
+            for (x, y), label in zip(row["Points2D:positions"], row.get("Points2D:labels") or []):
+                ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, -12), fontsize=7, color="tab:green")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{summary['mission']}: {summary['outcome']}")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+def report(run: str, png: str | None = None) -> tuple[str, Path]:
+    summary_path, recording = locate(run)
+    summary = json.loads(summary_path.read_text())
+    out = Path(png) if png else summary_path.with_suffix(".png")
+    plot(summary, recording, out)
+    return table(summary), out
+
+
+__all__ = ["report", "table", "math"]
