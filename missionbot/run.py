@@ -129,6 +129,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         "waypoints": [r.as_json() for r in runner.results],
         "faults": [f.as_json() for f in executive.faults],
         "can": session.link.counters.as_json(),
+        "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
+                    "imu": dict(localiser.imu.counts) if localiser.imu else None},
         "run_id": run_id, "resumed": progress is not None, "mission_state": runner.state,
         "transitions": [{"t_s": round(t.t, 3), "machine": t.machine, "from": t.source, "to": t.dest, "cause": t.cause}
                         for t in executive.transitions],

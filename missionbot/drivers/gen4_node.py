@@ -204,7 +204,10 @@ class DriveNode:
 
     def command_frame(self, enable: bool, rpm: float) -> tuple[int, int]:
         if self.power.state == cia402.FAULT:  # a fault stays until acknowledged
-            return cia402.CONTROLWORD["fault_reset" if self.reset_requested else "disable_voltage"], 0
+            if self.reset_requested:  # one rising edge of bit 7 per acknowledge
+                self.reset_requested = False
+                return cia402.CONTROLWORD["fault_reset"], 0
+            return cia402.CONTROLWORD["disable_voltage"], 0
         self.reset_requested = False
         controlword = self.power.command_toward(enable)
         if controlword is None:

@@ -13,6 +13,8 @@ from .odometry import odometry
 
 logger = logging.getLogger(__name__)
 
+MAX_IMU_AGE_S = 0.5
+
 
 @dataclass
 class LocaliserLog:
@@ -31,6 +33,7 @@ class Localiser:
         self.ekf = PoseEstimator(EstimatorConfig(lever_arm=lever, learn_compass_offset=learn_compass_offset))
         self.log = LocaliserLog() if keep_log else None
         self.last_imu: ImuReading | None = None
+        self.now = 0.0
 
     def tick(self, now: float) -> None:
         readings = self.imu.poll(now) if self.imu is not None else []
@@ -53,13 +56,19 @@ class Localiser:
                 self.ekf.update_course(item)
         self.ekf.predict(now)
         self.ekf.refresh_health(now)
+        self.now = now
         if self.log is not None and self.ekf.initialised:
             pose = self.ekf.pose
             self.log.estimates.append((now, pose.x, pose.y, pose.yaw))
 
     @property
+    def imu_age(self) -> float:
+        return float("inf") if self.last_imu is None else self.now - self.last_imu.t
+
+    @property
     def healthy(self) -> bool:
-        return self.ekf.health.healthy
+        """Good enough to drive on: the filter's own health, and the IMU streaming."""
+        return self.ekf.health.healthy and (self.imu is None or self.imu_age <= MAX_IMU_AGE_S)
 
 
 def rmse(errors: list[float]) -> float | None:

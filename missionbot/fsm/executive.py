@@ -15,6 +15,9 @@ from .mission_runner import MissionRunner, Transition
 logger = logging.getLogger(__name__)
 
 LOCALISATION_GOOD_FOR_S = 1.0  # a hold ends when localisation has been good this long
+ACK_WINDOW_S = 1.5  # an acknowledge waits this long for the controllers to clear their faults
+HEALTHY_FOR_S = 0.3  # ...and the drive must then have been healthy this long
+WARNINGS = {FaultKind.CAN_ERROR}  # recorded, not latched: the link recovers by itself
 
 
 @dataclass
@@ -35,7 +38,8 @@ class Executive:
         self.transitions: list[Transition] = runner.transitions  # one log for both machines
         self.hold_reason: str | None = None
         self._good_since: float | None = None
-        self._ack_requested = False
+        self._ack_until: float | None = None
+        self._healthy_since: float | None = None
         self._pad_was_connected = False
         self.acknowledge_hook = None  # the drive's acknowledge (fault reset to the controllers)
         self.boundary_fault = False
@@ -53,8 +57,9 @@ class Executive:
         if self.runner.state in m.ACTIVE or self.runner.state == m.RESUMING:
             self.runner.pause(now, reason)
 
-    def request_acknowledge(self) -> None:
-        self._ack_requested = True
+    def request_acknowledge(self, now: float) -> None:
+        """Start: the controllers get a fault reset; the latch opens if the cause is gone."""
+        self._ack_until = now + ACK_WINDOW_S
         if self.acknowledge_hook is not None:
             self.acknowledge_hook()
 
@@ -67,24 +72,30 @@ class Executive:
         pad_alive = pad_state is not None and pad_state.connected
         for fault in inputs.new_faults:
             self.faults.append(fault)
+        latching = [f for f in inputs.new_faults if f.kind not in WARNINGS]
+        if inputs.drive_healthy:
+            self._healthy_since = now if self._healthy_since is None else self._healthy_since
+        else:
+            self._healthy_since = None
         pose = inputs.pose
         if pose is not None and not runner.mission.inside(pose.x, pose.y) and not self.boundary_fault:
             self.boundary_fault = True
             self.faults.append(Fault(now, "executive", FaultKind.DRIVE_STATE, "left the field boundary"))
-            inputs.new_faults.append(self.faults[-1])
-        if inputs.new_faults and self._mode("fault", now, inputs.new_faults[0].text):
-            self._pause(now, f"fault: {inputs.new_faults[0].text}")
+            latching.append(self.faults[-1])
+        if latching and self._mode("fault", now, latching[0].text):
+            self._pause(now, f"fault: {latching[0].text}")
         if "back" in pressed and self._mode("estop", now, "e-stop button"):
             self._pause(now, "e-stop")
         if "start" in pressed:
-            self.request_acknowledge()
-        if self._ack_requested and self.mode.state in (modes.FAULT, modes.ESTOP):
-            self.mode.cause_gone_now = inputs.drive_healthy
-            if self._mode("acknowledge", now, "acknowledged"):
-                self._ack_requested = False
-                self.boundary_fault = False  # the operator takes it from here
-        elif self.mode.state not in (modes.FAULT, modes.ESTOP):
-            self._ack_requested = False
+            self.request_acknowledge(now)
+        if self._ack_until is not None:
+            if now > self._ack_until:
+                self._ack_until = None  # the cause was still there: the fault stays latched
+            elif self.mode.state in (modes.FAULT, modes.ESTOP):
+                self.mode.cause_gone_now = self._healthy_since is not None and now - self._healthy_since >= HEALTHY_FOR_S
+                if self._mode("acknowledge", now, "acknowledged"):
+                    self._ack_until = None
+                    self.boundary_fault = False  # the operator takes it from here
         lost = self._pad_was_connected and not pad_alive
         self._pad_was_connected = pad_alive
         if lost and self.mode.state in (modes.MANUAL, modes.AUTO):

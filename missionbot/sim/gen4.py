@@ -98,6 +98,7 @@ class SimGen4:
         self.outputs = {1: g4.CONTACTOR_ON, 2: 0, 3: 0}
         self.error_register = 0
         self.error_history: list[int] = []
+        self.fault_log: list[tuple[float, int]] = []  # (sim time, Sevcon fault id), for tests
         self.rpdos: dict[int, _Pdo] = {}
         self.tpdos: dict[int, _Pdo] = {}
         self.now = 0.0
@@ -271,6 +272,7 @@ class SimGen4:
         self.power.trigger("fault_detected")
         self.error_register |= 0x01
         self.error_history.insert(0, (fault_id << 16) | emcy_code)
+        self.fault_log.append((self.now, fault_id))
         del self.error_history[4:]
         logger.info("%s: fault %s", self.name, g4.sevcon_fault_text(fault_id))
         self.send_emcy(emcy_code, fault_id)

@@ -1,0 +1,3 @@
+- {at_s: 25.0, press: start}
+- {at_s: 50.0, press: start}
+- {at_s: 51.0, press: a}

@@ -1,0 +1,4 @@
+# The right controller overheats during the first measurement. The fault stays while the heatsink
+# is above its limit: an early acknowledge is refused, a later one (cooled) is accepted.
+faults:
+  - {at_s: 20.0, kind: emcy, node: right, fault: overtemperature}

@@ -1,0 +1,4 @@
+# The PC hangs for two seconds: no heartbeat, no RPDOs. The controllers go neutral by themselves
+# (master-heartbeat consumer, RPDO timeout); when the PC is back, the fault is acknowledged.
+faults:
+  - {at_s: 3.0, kind: master_loss, duration_s: 2.0}

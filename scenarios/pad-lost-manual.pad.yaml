@@ -1,0 +1,3 @@
+- {at_s: 2.0, press: b}
+- {at_s: 2.5, hold: [lb], left_y: 0.6, duration_s: 3.0}
+- {at_s: 8.0, press: a}

@@ -1,0 +1,142 @@
+"""The fault-injection suite: every scenario in scenarios/ on the demo mission, each with its
+expected outcome asserted — what stops, what is recorded, what resumes — and nothing lost.
+(kill -9 mid-measurement: test_resume.py; malformed missions: test_mission_files.py.)"""
+from pathlib import Path
+
+import pytest
+
+from missionbot import gen4_objects as g4
+from missionbot.config import load_robot
+from missionbot.messages import Side
+from missionbot.mission import load_mission
+from missionbot.run import RunOptions, run_mission
+from missionbot.scenario import load_scenario
+from missionbot.sim.pad import load_pad_script
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+
+
+def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0):
+    robot = load_robot()
+    pad_file = SCENARIOS / f"{name}.pad.yaml"
+    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=load_scenario(SCENARIOS / f"{name}.yaml"),
+                      pad_script=load_pad_script(pad_file, robot.pad) if pad_file.exists() else None,
+                      observer=observer, max_sim_s=max_sim_s, record=False)
+    summary = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot, opts)
+    return summary
+
+
+def nothing_lost(summary):
+    assert summary["outcome"] == "completed"
+    assert all(w["arrived"] and w["measured"] for w in summary["waypoints"])
+    for w in summary["waypoints"]:
+        assert w["park_error_true_m"] <= 0.05 and w["park_error_true_deg"] <= 2.0
+
+
+def steps(summary):
+    return [(t["machine"], t["from"], t["to"], t["cause"]) for t in summary["transitions"]]
+
+
+def test_every_scenario_is_covered():
+    names = {p.name.split(".")[0] for p in SCENARIOS.glob("*.yaml")}
+    tested = {n[len("test_"):].replace("_", "-") for n in globals() if n.startswith("test_")}
+    assert names <= tested, names - tested
+
+
+def test_heartbeat_loss(tmp_path):
+    summary = run_scenario(tmp_path, "heartbeat-loss")
+    nothing_lost(summary)
+    fault = summary["faults"][0]
+    assert (fault["source"], fault["kind"]) == ("left", "heartbeat_loss") and 3.0 < fault["t_s"] <= 3.25
+    assert ("mode", "Auto", "Fault", fault["text"]) in steps(summary)
+    assert any(s[:3] == ("mode", "Fault", "Idle") and s[3] == "acknowledged" for s in steps(summary))
+
+
+def test_master_dies(tmp_path):
+    sims = {}
+
+    def observer(now, session, executive):
+        sims.setdefault("sim", session.sim)
+
+    summary = run_scenario(tmp_path, "master-dies", observer)
+    nothing_lost(summary)
+    for side in Side:
+        faults = [(t, f) for t, f in sims["sim"].controller(side).fault_log if t >= 3.0]
+        t, fault_id = faults[0]
+        # neutral by themselves within 500 ms of the master's last word (heartbeat consumer 300 ms)
+        assert fault_id in (g4.FAULT_MASTER_HEARTBEAT, g4.FAULT_RPDO_TIMEOUT) and t - 3.0 <= 0.5
+    kinds = {f["kind"] for f in summary["faults"]}
+    assert "emcy" in kinds and "drive_state" in kinds  # seen when the PC came back
+
+
+def test_emcy_overtemperature(tmp_path):
+    summary = run_scenario(tmp_path, "emcy-overtemperature")
+    nothing_lost(summary)
+    emcy = next(f for f in summary["faults"] if f["kind"] == "emcy")
+    assert emcy["source"] == "right" and "heatsink overtemperature" in emcy["text"] and "0x4310" in emcy["text"]
+    acks = [t for t in summary["transitions"] if t["machine"] == "mode" and t["cause"] == "acknowledged"]
+    assert len(acks) == 1 and acks[0]["t_s"] >= 50.0  # the press at 25 s was refused: still too hot
+    assert ("mission", "Measure", "Paused", f"fault: {emcy['text']}") in steps(summary)
+    # the interrupted measurement was redone in full after the pause
+    assert [t["to"] for t in summary["transitions"] if t["t_s"] >= 50.0][:4] == ["Idle", "Auto", "Resuming", "Navigate"]
+
+
+def test_can_rx_error(tmp_path):
+    summary = run_scenario(tmp_path, "can-rx-error")
+    nothing_lost(summary)
+    assert summary["can"]["errors"] >= 1
+    assert [f["kind"] for f in summary["faults"]] == ["can_error"]
+    assert not any(s[2] == "Fault" for s in steps(summary))  # recovered without a latch
+
+
+def test_bus_off(tmp_path):
+    summary = run_scenario(tmp_path, "bus-off")
+    nothing_lost(summary)
+    assert summary["can"]["errors"] >= 1
+    assert any(f["kind"] == "can_error" and "bus-off" in f["text"] for f in summary["faults"])
+
+
+def test_gps_dropout(tmp_path):
+    summary = run_scenario(tmp_path, "gps-dropout")
+    nothing_lost(summary)
+    hold = next(t for t in summary["transitions"] if t["cause"] == "localisation unhealthy")
+    resumed = next(t for t in summary["transitions"] if t["from"] == "Paused" and t["t_s"] > hold["t_s"])
+    assert 7.0 <= hold["t_s"] <= 9.0 and 35.0 <= resumed["t_s"] <= 38.0
+    assert not summary["faults"]  # a hold, not a fault: nobody had to acknowledge
+
+
+def test_gps_jump(tmp_path):
+    summary = run_scenario(tmp_path, "gps-jump")
+    nothing_lost(summary)
+    assert summary["estimator"]["gps_rejected"] >= 14  # three seconds of 5 Hz fixes, all refused
+    assert summary["estimator"]["position_rmse_m"] < 0.05
+
+
+def test_corruption(tmp_path):
+    summary = run_scenario(tmp_path, "corruption")
+    nothing_lost(summary)
+    gps, imu = summary["sensors"]["gps"], summary["sensors"]["imu"]
+    assert gps["bad_checksum"] + gps.get("parse_error", 0) + gps.get("garbage", 0) >= 10
+    assert imu["bad_checksum"] >= 10 and imu["accepted"] > 3000
+
+
+def test_imu_stop(tmp_path):
+    summary = run_scenario(tmp_path, "imu-stop")
+    nothing_lost(summary)
+    hold = next(t for t in summary["transitions"] if t["cause"] == "localisation unhealthy")
+    assert 4.0 < hold["t_s"] <= 5.0
+    assert any(t["from"] == "Paused" and 14.0 <= t["t_s"] <= 16.0 for t in summary["transitions"])
+
+
+def test_pad_lost_manual(tmp_path):
+    log = []
+
+    def observer(now, session, executive):
+        log.append((now, session.drive.command.v, session.drive.enable, executive.mode.state))
+
+    summary = run_scenario(tmp_path, "pad-lost-manual", observer)
+    nothing_lost(summary)
+    assert any(v > 0.2 and mode == "Manual" for t, v, _, mode in log if 3.0 <= t < 4.0)
+    assert all(v == 0.0 and not enable for t, v, enable, _ in log if 4.1 <= t < 8.0)
+    assert ("mode", "Manual", "Idle", "pad lost") in steps(summary)
