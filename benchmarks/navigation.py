@@ -9,87 +9,26 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import random
-import statistics
 from pathlib import Path
 
-from missionbot.behaviors.approach import ApproachConfig
-from missionbot.behaviors.base import Goal
-from missionbot.behaviors.baseline import RotateDriveRotate
-from missionbot.behaviors.goto import GracefulGoTo, motion_limits
 from missionbot.config import load_robot
-from missionbot.messages import Pose
-from missionbot.sim.nav_trial import run_trial
+from missionbot.sim import nav_set
+from missionbot.sim.nav_set import START
 
 logging.basicConfig(level=logging.ERROR)
-START = Pose(0.0, 0.0, 0.0)  # facing east
-
-
-def cases(seed: int = 7) -> list[tuple[str, Pose]]:
-    fixed = [
-        ("thesis-1: 12 m behind, same heading", Pose(-12.0, 0.0, 0.0)),
-        ("thesis-2: north-east, heading east", Pose(8.0, 6.0, 0.0)),
-        ("directly behind, facing away", Pose(-6.0, 0.0, math.pi)),
-        ("directly behind, close", Pose(-3.0, 0.0, 0.0)),
-        ("1 m left, same heading", Pose(0.0, 1.0, 0.0)),
-        ("1 m ahead, turned 90°", Pose(1.0, 0.0, math.pi / 2)),
-        ("long leg east", Pose(40.0, 10.0, 0.0)),
-        ("long leg south-east", Pose(30.0, -30.0, -math.pi / 2)),
-        ("beside, reversed", Pose(5.0, -5.0, math.pi)),
-    ]
-    rng = random.Random(seed)
-    for k in range(4):
-        bearing, distance = rng.uniform(-math.pi, math.pi), rng.uniform(3.0, 15.0)
-        fixed.append((f"random {k + 1}", Pose(distance * math.cos(bearing), distance * math.sin(bearing),
-                                              rng.uniform(-math.pi, math.pi))))
-    return fixed
-
-
-def controllers(robot):
-    lim = motion_limits(robot)
-    return {
-        "graceful": lambda goal: GracefulGoTo(goal, lim),
-        "graceful+rot": lambda goal: GracefulGoTo(goal, lim, ApproachConfig(initial_rotation=True)),
-        "baseline": lambda goal: RotateDriveRotate(goal, lim),
-    }
-
-
-def p95(values):
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)]
-
-
 def run_set(localisation: str, png: Path | None = None, quiet: bool = False) -> dict:
-    robot = load_robot()
-    results = {name: [] for name in controllers(robot)}
-    for case, target in cases():
-        goal = Goal(target, 0.05, math.radians(2.0), 1.0)
-        for name, make in controllers(robot).items():
-            results[name].append((case, target, run_trial(robot, make, START, goal, localisation, seed=11)))
+    results = nav_set.run_set(load_robot(), localisation)
     if not quiet:
         print(f"\n== localisation: {localisation} ==")
         print(f"{'case':38s} {'controller':13s} {'status':8s} {'est cm':>7s} {'est °':>6s} {'true cm':>7s} "
               f"{'true °':>6s} {'time s':>7s} {'path m':>7s} {'κmax':>5s} {'pivot °':>8s}")
-        for i, (case, _target) in enumerate(cases()):
+        for i, (case, _target) in enumerate(nav_set.cases()):
             for name in results:
                 r = results[name][i][2]
                 print(f"{case[:38]:38s} {name:13s} {r.status:8s} {r.est_error_m * 100:7.1f} {r.est_error_deg:6.2f} "
                       f"{r.true_error_m * 100:7.1f} {r.true_error_deg:6.2f} {r.time_s:7.1f} {r.path_m:7.1f} "
                       f"{r.max_curvature:5.2f} {math.degrees(r.pivot_rad):8.0f}")
-    summary = {}
-    for name, rows in results.items():
-        trials = [r for _, _, r in rows]
-        summary[name] = {
-            "failed": sum(r.status != "success" for r in trials),
-            "time_s": sum(r.time_s for r in trials),
-            "pivot_deg": math.degrees(sum(r.pivot_rad for r in trials)),
-            "pivot_after_initial_deg": math.degrees(sum(r.pivot_rad - r.initial_pivot_rad for r in trials)),
-            "path_m": sum(r.path_m for r in trials),
-            "p95_est_m": p95([r.est_error_m for r in trials]), "p95_est_deg": p95([r.est_error_deg for r in trials]),
-            "p95_true_m": p95([r.true_error_m for r in trials]),
-            "p95_true_deg": p95([r.true_error_deg for r in trials]),
-            "max_curvature": max(r.max_curvature for r in trials),
-        }
+    summary = nav_set.summarise(results)
     if not quiet:
         base = summary["baseline"]
         print(f"\n{'controller':13s} {'failed':>6s} {'time s':>8s} {'×base':>6s} {'pivot °':>8s} {'×base':>6s} "

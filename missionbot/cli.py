@@ -65,6 +65,9 @@ def _parser() -> argparse.ArgumentParser:
     report.add_argument("run", help="the run's .json summary, .rrd recording or their stem")
     report.add_argument("--png", default=None)
 
+    bench = sub.add_parser("bench", help="measure the figures on this machine")
+    bench.add_argument("--json", action="store_true")
+
     records = sub.add_parser("records", help="list the measurement records of the journal")
     records.add_argument("--db", default="runs/missionbot.db")
     records.add_argument("--csv", action="store_true")
@@ -244,6 +247,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_diagram(args)
         if args.command == "records":
             return _cmd_records(args)
+        if args.command == "bench":
+            from . import bench
+
+            return bench.main(args.json)
         if args.command == "review":
             return _cmd_review(args)
         if args.command == "report":

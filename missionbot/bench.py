@@ -1,0 +1,188 @@
+"""`missionbot bench [--json]`: the figures, measured in one run on this machine.
+
+Keys (DESIGN.md): sim_speedup_norecord, sim_speedup_record, loop_period_p50_ms_err,
+loop_period_p99_ms_err, loop_cpu_fraction, ekf_update_us, heartbeat_reaction_ms, rss_mb_1h,
+rrd_mb_per_h, park_p95_est_m, park_p95_true_m, park_p95_true_deg."""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from .config import PACKAGE_ROOT, load_robot
+from .messages import DriveCommand, FaultKind, FixQuality, GpsFix, ImuReading, Side
+
+logger = logging.getLogger(__name__)
+DEMO = PACKAGE_ROOT / "missions" / "demo.yaml"
+
+
+def sim_speedup(record: bool, repeats: int = 2) -> float:
+    from .mission import load_mission
+    from .run import RunOptions, run_mission
+
+    speeds = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            start = time.perf_counter()
+            summary = run_mission(load_mission(DEMO), load_robot(), RunOptions(db=f"{tmp}/j.db", record=record))
+            speeds.append(summary["sim_time_s"] / (time.perf_counter() - start))
+    return max(speeds)
+
+
+def realtime_loop(seconds: float = 10.0) -> dict:
+    """The 20 Hz drive loop on the wall clock against the simulated robot in another process."""
+    from .session import open_session
+
+    proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "sim-hw"], stdout=subprocess.PIPE, text=True)
+    try:
+        spec = json.loads(proc.stdout.readline())["can"]
+        robot = load_robot()
+        session = open_session(robot, spec, keep_stats=True)
+        session.drive.bring_up(session.clock.now())
+        session.runtime.add("drive", robot.can.command_rate_hz, session.drive.tick)
+        session.drive.set_command(DriveCommand(0.8, 0.2), True)
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        session.runtime.run(duration=seconds)
+        cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+        errors = sorted(abs(x) * 1000 for x in session.runtime.stats.lateness)
+        session.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+    return {"loop_period_p50_ms_err": statistics.median(errors),
+            "loop_period_p99_ms_err": errors[int(0.99 * (len(errors) - 1))], "loop_cpu_fraction": cpu / wall}
+
+
+def heartbeat_reaction(trials: int = 20) -> dict:
+    """Silence of a controller's heartbeat → fault and zero command, in simulated time."""
+    from .session import open_session
+
+    robot = load_robot()
+    worst, same_tick = 0.0, True
+    for trial in range(trials):
+        s = open_session(robot, "sim", seed=trial)
+        s.drive.bring_up(0.0)
+        s.runtime.add("drive", robot.can.command_rate_hz, s.drive.tick)
+        s.drive.set_command(DriveCommand(1.0, 0.0), True)
+        s.runtime.run(duration=2.0 + trial * 0.0137)  # vary the phase of the loss against the ticks
+        left = s.sim.controller(Side.LEFT)
+        left.faults.heartbeat_stopped = True
+        last = left.last_heartbeat_sent
+        s.runtime.run(duration=1.0)
+        fault = next(f for f in s.drive.faults if f.kind is FaultKind.HEARTBEAT_LOSS)
+        worst = max(worst, fault.t - last)
+        same_tick &= all(frame[1] == 0 for frame in s.drive.last_sent.values())
+        s.close()
+    return {"heartbeat_reaction_ms": worst * 1000.0, "heartbeat_zero_same_tick": same_tick}
+
+
+def ekf_update_us(n: int = 3000) -> float:
+    from .estimation.ekf import PoseEstimator
+    from .estimation.odometry import OdometryReading
+
+    ekf = PoseEstimator()
+    ekf.update_imu(ImuReading(0.0, 0, 0, 0.1, 0, 0, 0, 0))
+    ekf.update_gps(GpsFix(0.0, "", "GP", FixQuality.RTK_FIXED, 12, 0.8, 0, 0, None, 0.0, 0.0, 0.02))
+    start = time.perf_counter()
+    for k in range(1, n + 1):
+        ekf.update_odometry(OdometryReading(k * 0.05, 1.0, 0.05, 1e-4, 1e-4))  # predict + update
+    return (time.perf_counter() - start) / n * 1e6
+
+
+def hour_mission_text(hours: float = 1.0) -> str:
+    """Plots round a 20 m square, a minute's measurement each, for about ``hours``."""
+    corners = [(20.0, 0.0, 0), (20.0, 20.0, 270), (0.0, 20.0, 180), (0.0, 0.0, 90)]
+    count = int(hours * 3600 / 95)
+    lines = ["name: one-hour", "defaults: {speed_mps: 1.0, measure_s: 60}", "waypoints:"]
+    for i in range(count):
+        x, y, heading = corners[i % 4]
+        lines.append(f"  - {{id: p{i}, x: {x}, y: {y}, heading_deg: {heading}, "
+                     f"tasks: [lower_chamber, measure, raise_chamber]}}")
+    return "\n".join(lines) + "\n"
+
+
+def _rss_mb(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def hour_run() -> dict:
+    """A one-hour simulated mission with recording, in its own process; its memory sampled."""
+    with tempfile.TemporaryDirectory() as tmp:
+        mission = Path(tmp) / "hour.yaml"
+        mission.write_text(hour_mission_text())
+        summary = Path(tmp) / "s.json"
+        proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "run", str(mission), "--db",
+                                 f"{tmp}/j.db", "--summary", str(summary), "--max-sim-s", "7200"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        samples = []
+        while proc.poll() is None:
+            rss = _rss_mb(proc.pid)
+            if rss is not None:
+                samples.append(rss)
+            time.sleep(1.0)
+        data = json.loads(summary.read_text())
+        rrd_mb = Path(data["recording"]).stat().st_size / 1e6
+    hours = data["sim_time_s"] / 3600.0
+    third = max(1, len(samples) // 3)
+    return {"rss_mb_1h": max(samples) if samples else math.nan, "rss_mb_first_third": max(samples[:third]),
+            "rss_mb_last_third": max(samples[-third:]), "rrd_mb_per_h": rrd_mb / hours,
+            "hour_sim_s": data["sim_time_s"], "hour_outcome": data["outcome"],
+            "hour_speedup_record": data["sim_time_s"] / data["wall_time_s"]}
+
+
+def parking() -> dict:
+    from .sim import nav_set
+
+    summary = nav_set.summarise(nav_set.run_set(load_robot(), "rtk_fixed", names=["graceful"]))["graceful"]
+    return {"park_p95_est_m": summary["p95_est_m"], "park_p95_true_m": summary["p95_true_m"],
+            "park_p95_true_deg": summary["p95_true_deg"], "park_failed": summary["failed"]}
+
+
+KEYS = ["sim_speedup_norecord", "sim_speedup_record", "loop_period_p50_ms_err", "loop_period_p99_ms_err",
+        "loop_cpu_fraction", "ekf_update_us", "heartbeat_reaction_ms", "rss_mb_1h", "rrd_mb_per_h",
+        "park_p95_est_m", "park_p95_true_m", "park_p95_true_deg"]
+
+
+def run_all(progress=None) -> dict:
+    figures: dict = {}
+    steps = [("lockstep speed-up", lambda: {"sim_speedup_norecord": sim_speedup(False),
+                                            "sim_speedup_record": sim_speedup(True)}),
+             ("EKF", lambda: {"ekf_update_us": ekf_update_us()}),
+             ("heartbeat loss", heartbeat_reaction),
+             ("20 Hz real-time loop", realtime_loop),
+             ("navigation set", parking),
+             ("one-hour mission", hour_run)]
+    for name, step in steps:
+        if progress is not None:
+            progress(name)
+        figures.update(step())
+    return figures
+
+
+def main(as_json: bool) -> int:
+    logging.getLogger("missionbot").setLevel(logging.ERROR)
+    progress = None if as_json else (lambda name: print(f"… {name}", file=sys.stderr, flush=True))
+    figures = run_all(progress)
+    if as_json:
+        print(json.dumps({key: figures.get(key) for key in KEYS} | {"extra": {k: v for k, v in figures.items()
+                                                                             if k not in KEYS}}))
+    else:
+        for key, value in figures.items():
+            print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
+    return 0
+
+
+__all__ = ["main", "run_all", "KEYS", "os"]

@@ -1,0 +1,50 @@
+"""The run's rerun recording, read back: transitions, state lanes, paths, fixes; and the report."""
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rerun", reason="rerun-sdk is not installed")
+
+from missionbot.cli import main  # noqa: E402
+from missionbot.record.recorder import read_recording  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_recording_holds_transitions_and_path(tmp_path, capsys):
+    summary_path = tmp_path / "s.json"
+    assert main(["run", str(ROOT / "missions/demo.yaml"), "--db", str(tmp_path / "j.db"),
+                 "--summary", str(summary_path)]) == 0
+    summary = json.loads(summary_path.read_text())
+    data = read_recording(summary["recording"])
+    # every mission transition of the summary is in the state lane and the text log, in order
+    lane = [row["StateChange:state"][0] for row in data["/fsm/mission"]]
+    assert lane == [t["to"] for t in summary["transitions"] if t["machine"] == "mission"]
+    texts = [row["TextLog:text"][0] for row in data["/log/transitions"]]
+    assert any("Measure → RaiseChamber (measure done)" in text for text in texts)
+    assert [row["StateChange:state"][0] for row in data["/fsm/mode"]] == ["Auto"]
+    # the true path ends on the last waypoint; the estimate follows it
+    true = [row["Points2D:positions"][0] for row in data["/world/robot/true"]]
+    est = [row["Points2D:positions"][0] for row in data["/world/robot/estimate"]]
+    assert math.hypot(true[-1][0] - 6.0, true[-1][1] - 5.0) < 0.05
+    assert len(true) > 100 and len(est) > 100
+    assert len(data["/world/gps"]) == summary["estimator"]["gps_accepted"] + summary["estimator"]["gps_rejected"]
+    times = [row["sim_time"] for row in data["/drive/rpm/left/actual"]]
+    assert times == sorted(times) and times[-1] > 50.0
+    labels = data["/world/parking"][0]["Points2D:labels"]
+    assert labels[0].startswith("plot-1: ")
+    # and the report reads the same run
+    assert main(["report", summary["recording"]]) == 0
+    out = capsys.readouterr().out
+    assert "plot-1" in out and "completed" in out
+    assert Path(summary["recording"]).with_suffix(".png").stat().st_size > 10_000
+
+
+def test_no_record_writes_none(tmp_path):
+    summary_path = tmp_path / "s.json"
+    assert main(["run", str(ROOT / "missions/short.yaml"), "--db", str(tmp_path / "j.db"), "--no-record",
+                 "--summary", str(summary_path)]) == 0
+    assert "recording" not in json.loads(summary_path.read_text())
+    assert not list(tmp_path.glob("*.rrd"))
