@@ -95,12 +95,12 @@ def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None
 
         frame = LocalFrame(*FIELD_DATUM)
     if gps_device == "sim":
-        import serial
-
         from .sim.gps import SimGps
+        from .sim.serial_pair import serial_pair
 
-        gps_port = serial.serial_for_url("loop://", timeout=0)  # the receiver only talks
-        sim.gps = SimGps(frame, scenario.gps.model, scenario.gps.rate_hz, gps_port, sim.sensor_rng(),
+        # pyserial's loop:// would do, but it queues byte by byte: slower than the whole simulation
+        gps_port, receiver_end = serial_pair()
+        sim.gps = SimGps(frame, scenario.gps.model, scenario.gps.rate_hz, receiver_end, sim.sensor_rng(),
                          tuple(robot.gps.lever_arm_m))
     else:
         gps_port = open_port(gps_device)

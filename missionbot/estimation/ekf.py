@@ -205,25 +205,23 @@ class PoseEstimator:
         self.kf.x[IYAW, 0] = wrap(self.kf.x[IYAW, 0])
         return True, y
 
-    def update_odometry(self, odo: OdometryReading) -> None:
-        if not self.initialised:
-            return
-        self.predict(odo.t)
-        H = np.zeros((2, N))
-        H[0, IV] = H[1, IW] = 1.0
-        z = np.array([[odo.v], [odo.omega]])
-        self._update(z, H, self.kf.x[[IV, IW]], np.diag([odo.var_v, odo.var_omega]), None)
+    # measurement rows: (H, z, h(x), R, is_angle), each 1 × N
+    def _odometry_rows(self, odo: OdometryReading) -> list:
+        x = self.kf.x
+        rows = []
+        for index, value, variance in ((IV, odo.v, odo.var_v), (IW, odo.omega, odo.var_omega)):
+            H = np.zeros((1, N))
+            H[0, index] = 1.0
+            rows.append((H, value, x[index, 0], variance, False))
+        return rows
 
-    def update_imu(self, reading: ImuReading) -> None:
-        self._last_compass = reading
-        if not self.initialised:
-            return
-        self.predict(reading.t)
+    def _gyro_row(self, reading: ImuReading):
         x = self.kf.x
         H = np.zeros((1, N))
         H[0, IW] = H[0, IBG] = 1.0
-        self._update(np.array([[reading.yaw_rate]]), H, np.array([[x[IW, 0] + x[IBG, 0]]]),
-                     np.array([[self.cfg.gyro_sigma ** 2]]), CHI2_1DOF)
+        return H, reading.yaw_rate, x[IW, 0] + x[IBG, 0], self.cfg.gyro_sigma ** 2, False
+
+    def _compass_row(self, reading: ImuReading):
         x = self.kf.x
         yaw = x[IYAW, 0]
         c1, s1, c2, s2 = math.cos(yaw), math.sin(yaw), math.cos(2 * yaw), math.sin(2 * yaw)
@@ -231,13 +229,52 @@ class PoseEstimator:
         H = np.zeros((1, N))
         H[0, IYAW] = 1.0 - coeff[1] * s1 + coeff[2] * c1 - 2 * coeff[3] * s2 + 2 * coeff[4] * c2
         H[0, IC0:IB2 + 1] = [1.0, c1, s1, c2, s2]
-        hx = np.array([[yaw + self.compass_offset(yaw)]])
-        ok, _ = self._update(np.array([[reading.yaw]]), H, hx, np.array([[self.cfg.compass_sigma ** 2]]),
-                             CHI2_1DOF, angle_rows=(0,))
-        if ok:
-            self.health.compass_accepted += 1
-        else:
-            self.health.compass_rejected += 1
+        return H, reading.yaw, yaw + self.compass_offset(yaw), self.cfg.compass_sigma ** 2, True
+
+    def _gated(self, row, gate: float | None) -> bool:
+        H, z, hx, r, is_angle = row
+        y = wrap(z - hx) if is_angle else z - hx
+        return gate is None or y * y / (float((H @ self.kf.P @ H.T)[0, 0]) + r) <= gate
+
+    def _update_rows(self, rows: list) -> None:
+        """One filterpy update with the rows stacked (independent measurements of one instant)."""
+        if not rows:
+            return
+        H = np.vstack([row[0] for row in rows])
+        z = np.array([[row[1]] for row in rows], dtype=float)
+        hx = np.array([[row[2]] for row in rows], dtype=float)
+        R = np.diag([row[3] for row in rows])
+        angles = tuple(i for i, row in enumerate(rows) if row[4])
+        self._update(z, H, hx, R, None, angle_rows=angles)
+
+    def update_odometry(self, odo: OdometryReading) -> None:
+        if not self.initialised:
+            return
+        self.predict(odo.t)
+        self._update_rows(self._odometry_rows(odo))
+
+    def update_imu(self, reading: ImuReading) -> None:
+        self.update_motion(None, reading)
+
+    def update_motion(self, odo: OdometryReading | None, reading: ImuReading | None) -> None:
+        """Wheel odometry, gyro and compass of one tick in a single update; the gyro and the
+        compass are gated one by one first."""
+        if reading is not None:
+            self._last_compass = reading
+        if not self.initialised:
+            return
+        self.predict(max(r.t for r in (odo, reading) if r is not None))
+        rows = self._odometry_rows(odo) if odo is not None else []
+        if reading is not None:
+            gyro, compass = self._gyro_row(reading), self._compass_row(reading)
+            if self._gated(gyro, CHI2_1DOF):
+                rows.append(gyro)
+            if self._gated(compass, CHI2_1DOF):
+                rows.append(compass)
+                self.health.compass_accepted += 1
+            else:
+                self.health.compass_rejected += 1
+        self._update_rows(rows)
 
     def update_gps(self, fix: GpsFix) -> bool:
         if not self.initialised:

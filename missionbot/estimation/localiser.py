@@ -37,16 +37,17 @@ class Localiser:
 
     def tick(self, now: float) -> None:
         readings = self.imu.poll(now) if self.imu is not None else []
+        imu = None
         if readings:
             rate = sum(r.yaw_rate for r in readings) / len(readings)
             last = readings[-1]
-            self.last_imu = ImuReading(now, last.roll, last.pitch, last.yaw, last.roll_rate, last.pitch_rate, rate,
-                                       last.device_time)
-            self.ekf.update_imu(self.last_imu)
+            imu = self.last_imu = ImuReading(now, last.roll, last.pitch, last.yaw, last.roll_rate, last.pitch_rate,
+                                             rate, last.device_time)
         left = self.drive.nodes[Side.LEFT].feedback
         right = self.drive.nodes[Side.RIGHT].feedback
-        if left is not None and right is not None and self.ekf.initialised:
-            self.ekf.update_odometry(odometry(left, right, self.robot.geometry, t=now))
+        odo = odometry(left, right, self.robot.geometry, t=now) if left is not None and right is not None else None
+        if odo is not None or imu is not None:
+            self.ekf.update_motion(odo, imu)
         for item in self.gps.poll(now) if self.gps is not None else []:
             if isinstance(item, GpsFix):
                 accepted = self.ekf.update_gps(item)

@@ -106,6 +106,8 @@ class SimAdapter(can.BusABC):
             raise can.CanOperationError(text)
         if self._bus_off:
             return can.Message(is_error_frame=True, timestamp=self.hub.now()), False
+        if not timeout:  # polled from the tick: no lock needed, deque pops are atomic
+            return (self._queue.popleft() if self._queue else None), False
         with self._ready:
             if not self._queue and timeout:
                 self._ready.wait(timeout)

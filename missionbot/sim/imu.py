@@ -54,10 +54,16 @@ class SimImu:
                 del self._commands[:1]
 
     def tick(self, now: float, pose: Pose, yaw_rate: float) -> None:
+        """Every packet due since the last tick (the device's rate may exceed the physics rate)."""
         self._handle_commands()
-        if self.streaming is None or now + 1e-9 < self._next or now < self.stopped_until:
+        if self.streaming is None or now < self.stopped_until:
+            self._next = max(self._next, now)
             return
-        self._next = now + self.period
+        while self._next <= now + 1e-9:
+            self._packet(self._next, pose, yaw_rate)
+            self._next += self.period
+
+    def _packet(self, now: float, pose: Pose, yaw_rate: float) -> None:
         measured_yaw = pose.yaw + compass_offset(pose.yaw, self.offset_amplitude) + \
             self.rng.gauss(0.0, self.attitude_noise)
         ned_yaw = math.atan2(math.cos(measured_yaw), math.sin(measured_yaw))  # π/2 − yaw, wrapped

@@ -13,7 +13,7 @@ from .world import World
 
 logger = logging.getLogger(__name__)
 
-PHYSICS_RATE_HZ = 100.0
+PHYSICS_RATE_HZ = 50.0
 TRUTH_RATE_HZ = 20.0
 
 

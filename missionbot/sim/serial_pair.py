@@ -1,7 +1,7 @@
 """An in-memory serial cable: two ends with pyserial's read/write/in_waiting, one per direction.
 
-pyserial's ``loop://`` echoes a port's writes back to itself, which suits a talk-only device (the
-GPS); a device that also listens (the IMU) needs a cable with two ends."""
+pyserial's ``loop://`` echoes a port's writes back to itself, but queues them byte by byte and a
+device that also listens (the IMU) needs a cable with two ends anyway."""
 from __future__ import annotations
 
 import threading
