@@ -29,6 +29,10 @@ class NothingToResume(ValueError):
     pass
 
 
+class RecordingUnavailable(ValueError):
+    pass
+
+
 @dataclass
 class RunOptions:
     can_spec: str | None = None
@@ -80,7 +84,13 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive.acknowledge_hook = drive.acknowledge
     recorder = None
     if opts.record:
-        from .record.recorder import Recorder
+        try:
+            from .record.recorder import Recorder
+        except ImportError as exc:
+            session.close()
+            journal.close()
+            raise RecordingUnavailable("recording needs rerun-sdk: pip install -e '.[record]', "
+                                       f"or run with --no-record ({exc})") from None
 
         path = opts.record_path or str(Path(opts.db).parent / f"{mission.name}-{run_id}.rrd")
         recorder = Recorder(path, f"{mission.name}-{run_id}", mission, live=opts.view)

@@ -15,8 +15,8 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-
-from ..messages import Side
+import rerun as rr
+import rerun.blueprint as rrb
 
 logger = logging.getLogger(__name__)
 
@@ -28,8 +28,6 @@ TRUE_COLOUR, ESTIMATE_COLOUR, GPS_COLOUR = (230, 60, 40), (40, 110, 230), (120, 
 
 
 def blueprint():
-    import rerun.blueprint as rrb
-
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="world", name="field"),
@@ -47,8 +45,6 @@ def blueprint():
 
 class Recorder:
     def __init__(self, path: str | Path, run_name: str, mission, live: bool = False):
-        import rerun as rr
-
         self.rr = rr
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -224,4 +220,4 @@ def read_recording(path: str | Path) -> dict[str, list[dict]]:
     return out
 
 
-__all__ = ["Recorder", "read_recording", "Side"]
+__all__ = ["Recorder", "read_recording"]
