@@ -10,12 +10,10 @@ import statistics
 import time
 from pathlib import Path
 
+from missionbot.bench import ekf_update_us
 from missionbot.config import load_robot
 from missionbot.drivers import imu_3dmgx3 as gx3
 from missionbot.drivers.nmea import NmeaFramer, NmeaParser
-from missionbot.estimation.ekf import PoseEstimator
-from missionbot.estimation.odometry import OdometryReading
-from missionbot.messages import FixQuality, GpsFix, ImuReading
 from missionbot.scenario import GpsSpec, ImuSpec, Scenario
 from missionbot.sim.drive_pattern import run_pattern
 
@@ -28,17 +26,6 @@ def runs(model: str, offset_deg: float, seconds: float, learn: bool = True):
     robot = load_robot()
     scenario = Scenario(gps=GpsSpec(model=model, rate_hz=5.0), imu=ImuSpec(compass_offset_deg=offset_deg))
     return [run_pattern(robot, scenario, seconds, seed=seed, learn_compass_offset=learn) for seed in SEEDS]
-
-
-def ekf_cost(n: int = 3000) -> float:
-    ekf = PoseEstimator()
-    ekf.update_imu(ImuReading(0.0, 0, 0, 0.1, 0, 0, 0, 0))
-    ekf.update_gps(GpsFix(0.0, "", "GP", FixQuality.RTK_FIXED, 12, 0.8, 0, 0, None, 0.0, 0.0, 0.02))
-    start = time.perf_counter()
-    for k in range(1, n + 1):
-        t = k * 0.05
-        ekf.update_odometry(OdometryReading(t, 1.0, 0.05, 1e-4, 1e-4))  # predict + update
-    return (time.perf_counter() - start) / n * 1e6
 
 
 def nmea_cost() -> tuple[float, int]:
@@ -82,7 +69,7 @@ def main() -> None:
     print(f"RTK fixed: position RMSE {statistics.mean(r.position_rmse for r in offset) * 100:.1f} cm "
           f"(raw fixes {statistics.mean(r.raw_gps_rmse for r in offset) * 100:.1f} cm)")
     per_sentence, lines = nmea_cost()
-    print(f"EKF predict + update: {ekf_cost():.0f} µs")
+    print(f"EKF predict + update: {ekf_update_us():.0f} µs")
     print(f"NMEA: {per_sentence:.1f} µs per sentence ({lines} sentences)")
     print(f"3DM-GX3 packet decode: {packet_cost():.1f} µs per packet")
     print(f"simulated seconds per wall second with all sensors: "

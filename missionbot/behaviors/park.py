@@ -31,6 +31,7 @@ class ParkConfig:
     settle_s: float = 1.0
     staging_m: float = 1.0  # a fresh approach starts this far before the goal, on its line
     staging_radius: float = 0.15  # m: the line takes over this close to the staging pose
+    staging_room_m: float = 2.0  # a staging pose at least this far from the robot
     line_max_cross_m: float = 0.25  # handed over further off the line than this: stage first
     line_max_heading: float = math.radians(30.0)
     max_attempts: int = 4
@@ -73,8 +74,15 @@ class PrecisionPark:
         g, direction = self.goal.pose, (-1.0 if self.goal.reverse else 1.0)
         self._stagings += 1
         distance = self.cfg.staging_m * self._stagings
-        staging = Pose(g.x - direction * distance * math.cos(g.yaw), g.y - direction * distance * math.sin(g.yaw),
-                       g.yaw)
+
+        def staging_at(d: float) -> Pose:
+            return Pose(g.x - direction * d * math.cos(g.yaw), g.y - direction * d * math.sin(g.yaw), g.yaw)
+
+        staging = staging_at(distance)
+        # the law needs room to turn: never a staging pose right next to the robot
+        while math.hypot(staging.x - pose.x, staging.y - pose.y) < self.cfg.staging_room_m:
+            distance += self.cfg.staging_m
+            staging = staging_at(distance)
         ahead = (staging.x - pose.x) * math.cos(pose.yaw) + (staging.y - pose.y) * math.sin(pose.yaw)
         backwards = ahead < 0 if not self.goal.reverse else ahead > 0
         self._stager = GracefulApproach(
