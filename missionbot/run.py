@@ -14,7 +14,6 @@ from pathlib import Path
 from .behaviors.goto import motion_limits
 from .config import RobotConfig
 from .drivers.gamepad import Gamepad
-from .estimation.localiser import rmse
 from .fsm.executive import Executive, ExecutiveInputs
 from .fsm.mission_runner import MissionRunner
 from .mission import Mission
@@ -169,22 +168,12 @@ def _open_pad(robot: RobotConfig, opts: RunOptions, session) -> Gamepad | None:
 def estimator_summary(session) -> dict:
     """Estimate against truth (where the truth is known: a simulated run) and the gate counts."""
     localiser = session.localiser
-    health = localiser.ekf.health
-    out = {"position_rmse_m": None, "heading_rmse_deg": None, "gps_raw_rmse_m": None,
-           "gps_accepted": health.gps_accepted, "gps_rejected": health.gps_rejected}
-    truth = getattr(session.sim, "truth_log", None)
-    if truth:
-        by_time = {round(t, 4): pose for t, pose in truth}
-        pos, head = [], []
-        for t, x, y, yaw in localiser.log.estimates:
-            pose = by_time.get(round(t, 4))
-            if pose is not None:
-                pos.append(math.hypot(x - pose.x, y - pose.y))
-                head.append(math.degrees(wrap(yaw - pose.yaw)))
-        out["position_rmse_m"] = _round(rmse(pos), 4)
-        out["heading_rmse_deg"] = _round(rmse(head), 3)
-    if session.sim is not None and session.sim.gps is not None:
-        out["gps_raw_rmse_m"] = _round(rmse([math.hypot(ex, ey) for _, ex, ey in session.sim.gps.raw_errors]), 4)
+    health, score = localiser.ekf.health, localiser.score
+    out = {"position_rmse_m": _round(score.position_rmse, 4), "heading_rmse_deg": _round(score.heading_rmse_deg, 3),
+           "gps_raw_rmse_m": None, "gps_accepted": health.gps_accepted, "gps_rejected": health.gps_rejected}
+    gps = session.sim.gps if session.sim is not None else None
+    if gps is not None:
+        out["gps_raw_rmse_m"] = _round(gps.raw_rmse, 4)
     return out
 
 

@@ -117,5 +117,6 @@ def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None
     mounting = ImuMounting(math.radians(robot.imu.yaw_offset_deg), math.radians(robot.imu.declination_deg))
     imu = Imu3dmGx3(imu_port, mounting, CMD_EULER if robot.imu.mode == "euler" else CMD_EULER_RATES)
     imu.start()
-    session.localiser = Localiser(robot, gps, imu, session.drive)
+    session.localiser = Localiser(robot, gps, imu, session.drive,
+                                  truth=(lambda: sim.true_pose) if sim is not None else None)
     session.closers.append(imu.stop)

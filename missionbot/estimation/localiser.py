@@ -2,6 +2,7 @@
 and runs the EKF once per tick (the IMU's gyro averaged over the tick, its latest attitude)."""
 from __future__ import annotations
 
+import collections
 import logging
 import math
 from dataclasses import dataclass, field
@@ -18,13 +19,38 @@ MAX_IMU_AGE_S = 0.5
 
 @dataclass
 class LocaliserLog:
-    fixes: list = field(default_factory=list)  # accepted or not: (t, x, y, sigma, accepted)
-    estimates: list = field(default_factory=list)  # (t, x, y, yaw)
+    """The latest GPS fixes for the recorder, bounded: a long run must not grow."""
+
+    fixes: collections.deque = field(default_factory=lambda: collections.deque(maxlen=1000))
+    fix_count: int = 0  # fixes ever logged (the recorder reads those it has not seen)
+
+
+@dataclass
+class TruthScore:
+    """Estimate against the truth, accumulated tick by tick (simulation only)."""
+
+    n: int = 0
+    position_sq: float = 0.0
+    heading_sq: float = 0.0
+
+    def add(self, estimate, truth) -> None:
+        self.n += 1
+        self.position_sq += (estimate.x - truth.x) ** 2 + (estimate.y - truth.y) ** 2
+        self.heading_sq += math.atan2(math.sin(estimate.yaw - truth.yaw), math.cos(estimate.yaw - truth.yaw)) ** 2
+
+    @property
+    def position_rmse(self) -> float | None:
+        return math.sqrt(self.position_sq / self.n) if self.n else None
+
+    @property
+    def heading_rmse_deg(self) -> float | None:
+        return math.degrees(math.sqrt(self.heading_sq / self.n)) if self.n else None
 
 
 class Localiser:
     def __init__(self, robot: RobotConfig, gps, imu, drive, keep_log: bool = True,
-                 learn_compass_offset: bool = True):
+                 learn_compass_offset: bool = True, truth=None):
+        """``truth()``: the true pose, where it is known (a simulated run), for the score."""
         self.robot = robot
         self.gps = gps
         self.imu = imu
@@ -32,6 +58,8 @@ class Localiser:
         lever = tuple(robot.gps.lever_arm_m)
         self.ekf = PoseEstimator(EstimatorConfig(lever_arm=lever, learn_compass_offset=learn_compass_offset))
         self.log = LocaliserLog() if keep_log else None
+        self.truth = truth
+        self.score = TruthScore()
         self.last_imu: ImuReading | None = None
         self.now = 0.0
 
@@ -53,14 +81,14 @@ class Localiser:
                 accepted = self.ekf.update_gps(item)
                 if self.log is not None:
                     self.log.fixes.append((now, item.x, item.y, item.sigma, accepted))
+                    self.log.fix_count += 1
             elif isinstance(item, GpsVelocity):
                 self.ekf.update_course(item)
         self.ekf.predict(now)
         self.ekf.refresh_health(now)
         self.now = now
-        if self.log is not None and self.ekf.initialised:
-            pose = self.ekf.pose
-            self.log.estimates.append((now, pose.x, pose.y, pose.yaw))
+        if self.truth is not None and self.ekf.initialised:
+            self.score.add(self.ekf.pose, self.truth())
 
     @property
     def imu_age(self) -> float:
@@ -71,6 +99,3 @@ class Localiser:
         """Good enough to drive on: the filter's own health, and the IMU streaming."""
         return self.ekf.health.healthy and (self.imu is None or self.imu_age <= MAX_IMU_AGE_S)
 
-
-def rmse(errors: list[float]) -> float | None:
-    return math.sqrt(sum(e * e for e in errors) / len(errors)) if errors else None

@@ -23,6 +23,7 @@ logger = logging.getLogger(__name__)
 TIMELINE = "sim_time"
 FLUSH_EVERY_S = 10.0
 POSE_EVERY_S = 0.5
+PATH_DECIMATION = 10  # of the 20 Hz ticks
 WAYPOINT_COLOUR = (40, 180, 60)
 TRUE_COLOUR, ESTIMATE_COLOUR, GPS_COLOUR = (230, 60, 40), (40, 110, 230), (120, 120, 120)
 
@@ -117,11 +118,12 @@ class Recorder:
             self._add("drive/pad/linear", now, pad.axis(pad.cfg.linear_axis))
             self._add("drive/pad/angular", now, pad.axis(pad.cfg.angular_axis))
             self._add("drive/pad/enable", now, float(pad.cfg.enable_button in pad.state.held))
-        if sim is not None:
-            self.truth.append((sim.true_pose.x, sim.true_pose.y))
         ekf = localiser.ekf if localiser is not None else None
-        if ekf is not None and ekf.initialised:
-            self.estimate.append((ekf.pose.x, ekf.pose.y))
+        if tick % PATH_DECIMATION == 0:  # the paths drawn at the end: 2 Hz is plenty, and stays small
+            if sim is not None:
+                self.truth.append((sim.true_pose.x, sim.true_pose.y))
+            if ekf is not None and ekf.initialised:
+                self.estimate.append((ekf.pose.x, ekf.pose.y))
         self._log_events(now, executive, localiser)
         if now - self._pose_at >= POSE_EVERY_S:
             self._pose_at = now
@@ -157,9 +159,11 @@ class Recorder:
                 self._set_time(f.t)
                 self.rec.log("log/events", rr.TextLog(f"{f.source}: {f.kind.value}: {f.text}", level="WARN"))
             self._faults = len(executive.faults)
-        if localiser is not None and localiser.log is not None and len(localiser.log.fixes) > self._fixes:
-            fixes = localiser.log.fixes[self._fixes:]
-            self._fixes = len(localiser.log.fixes)
+        log = localiser.log if localiser is not None else None
+        if log is not None and log.fix_count > self._fixes:
+            new = min(log.fix_count - self._fixes, len(log.fixes))
+            fixes = list(log.fixes)[-new:]
+            self._fixes = log.fix_count
             for t, x, y, sigma, accepted in fixes:
                 self._add_point("world/gps", t, (x, y), max(sigma, 0.02), GPS_COLOUR if accepted else (250, 160, 0))
 
@@ -186,9 +190,9 @@ class Recorder:
         self.flush(now)
         self._set_time(now)
         if self.truth:
-            self.rec.log("world/path/true", rr.LineStrips2D([self.truth[::5]], colors=TRUE_COLOUR, radii=0.03))
+            self.rec.log("world/path/true", rr.LineStrips2D([self.truth], colors=TRUE_COLOUR, radii=0.03))
         if self.estimate:
-            self.rec.log("world/path/estimate", rr.LineStrips2D([self.estimate[::5]], colors=ESTIMATE_COLOUR,
+            self.rec.log("world/path/estimate", rr.LineStrips2D([self.estimate], colors=ESTIMATE_COLOUR,
                                                                 radii=0.02))
         parked = [(wp, r) for wp, r in zip(mission.waypoints, summary["waypoints"]) if r["arrived"]]
         if parked:

@@ -3,6 +3,7 @@
 changes and byte corruption."""
 from __future__ import annotations
 
+import collections
 import datetime
 import math
 import random
@@ -58,7 +59,8 @@ class SimGps:
         self.quality_override: FixQuality | None = None
         self._next = 0.0
         self._last = None
-        self.raw_errors: list[tuple[float, float, float]] = []  # (t, ex, ey) of each fix sent, for RMSE
+        self.raw_errors: collections.deque = collections.deque(maxlen=20000)  # (t, ex, ey) of the latest fixes
+        self._raw_sq, self._raw_n = 0.0, 0
 
     def tick(self, now: float, pose: Pose, speed: float) -> None:
         if now + 1e-9 < self._next:
@@ -79,6 +81,8 @@ class SimGps:
         ex = self.wander[0] + self.rng.gauss(0.0, m.white_sigma) + self.offset[0]
         ey = self.wander[1] + self.rng.gauss(0.0, m.white_sigma) + self.offset[1]
         self.raw_errors.append((now, ex, ey))
+        self._raw_sq += ex * ex + ey * ey
+        self._raw_n += 1
         lat, lon = self.frame.to_geodetic(ax + ex, ay + ey)
         utc = self.start_utc + datetime.timedelta(seconds=now)
         text = self._gga(utc, lat, lon) + self._rmc(utc, lat, lon, speed, pose.yaw)
@@ -86,6 +90,11 @@ class SimGps:
         if self.corruption_rate:
             data = self._corrupt(data)
         self.port.write(data)
+
+    @property
+    def raw_rmse(self) -> float | None:
+        """RMSE of every fix sent (against the true antenna position)."""
+        return math.sqrt(self._raw_sq / self._raw_n) if self._raw_n else None
 
     def _gga(self, utc, lat, lon) -> str:
         lat_text, south = _nmea_angle(lat, 2)

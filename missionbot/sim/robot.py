@@ -14,7 +14,6 @@ from .world import World
 logger = logging.getLogger(__name__)
 
 PHYSICS_RATE_HZ = 50.0
-TRUTH_RATE_HZ = 20.0
 
 
 class SimRobot:
@@ -33,8 +32,6 @@ class SimRobot:
             self.hub.attach_device(self.controllers[side].on_frame)
         self._last = clock_now()
         self._powered = False
-        self.truth_log: list = []  # (t, Pose) at TRUTH_RATE_HZ, for recordings and estimator figures
-        self._next_truth = 0.0
         self.chamber = SimChamber(robot.chamber.travel_s)
         self.gps = None  # SimGps, attached by the session when the GPS is simulated
         self.imu = None  # SimImu
@@ -69,9 +66,6 @@ class SimRobot:
                         self.robot.can.right.motor_direction * right.drive.wheel_speed, dt)
         relay = self.controllers[self.robot.chamber.node].outputs.get(self.robot.chamber.output, 0)
         self.chamber.step(bool(relay), dt)
-        if now >= self._next_truth - 1e-9:
-            self._next_truth = now + 1.0 / TRUTH_RATE_HZ
-            self.truth_log.append((now, self.world.pose))
         if self.gps is not None:
             self.gps.tick(now, self.world.pose, self.world.v)
         if self.imu is not None:
