@@ -123,6 +123,30 @@ class SimMotorConfig:
 
 
 @dataclass(frozen=True)
+class NavigationConfig:
+    """Gains of the Park & Kuipers law and of precision parking."""
+
+    k1: float = 1.0
+    k2: float = 3.0
+    k3: float = 0.8  # 1/m: speed slope near the goal
+    beta: float = 0.1
+    lam: float = 2.0
+    handover_radius_m: float = 0.3  # precision parking takes over inside this
+    initial_rotation: bool = False  # turn on the spot toward the line of sight for goals behind
+    park_speed_mps: float = 0.25
+    settle_s: float = 1.0
+    staging_m: float = 1.0
+
+    def validate(self):
+        for key in ("k1", "k2", "k3", "lam", "handover_radius_m", "park_speed_mps", "settle_s", "staging_m"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        if self.beta < 0:
+            return "beta", "must not be negative"
+        return None
+
+
+@dataclass(frozen=True)
 class GpsConfig:
     device: str = "sim"  # pyserial URL or DEVICE[@BAUD]; "sim" for the simulated receiver
     allow_missing_checksum: bool = False
@@ -188,6 +212,7 @@ class RobotConfig:
     gps: GpsConfig = field(default_factory=GpsConfig)
     imu: ImuConfig = field(default_factory=ImuConfig)
     pad: PadConfig = field(default_factory=PadConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
     source: Optional[str] = None  # set by load_robot, not read from the file
 
     @property

@@ -72,6 +72,7 @@ class FaultKind(enum.Enum):
     DRIVE_STATE = "drive_state"
     CAN_ERROR = "can_error"
     BRINGUP = "bringup"
+    CHAMBER = "chamber"
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,9 @@ class Runtime:
         start_us = round(self.clock.now() * 1e6)
         self._entries.append(_Entry(name, max(1, round(1e6 / rate_hz)), tick, start_us))
 
+    def remove(self, name: str) -> None:
+        self._entries = [e for e in self._entries if e.name != name]
+
     def stop(self) -> None:
         self._stopped = True
 

@@ -12,7 +12,9 @@ from .yamlsource import bind, load_yaml
 logger = logging.getLogger(__name__)
 
 FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
-                    "gps_jump", "gps_dropout", "nmea_corruption", "imu_stop", "imu_corruption", "pad_loss"]
+                    "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption", "imu_stop", "imu_corruption",
+                    "pad_loss"]
+GpsModel = Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"]
 NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss"}
 NEEDS_DURATION = {"gps_dropout", "imu_stop"}
 
@@ -26,7 +28,7 @@ class StartSpec:
 
 @dataclass(frozen=True)
 class GpsSpec:
-    model: Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"] = "rtk_fixed"
+    model: GpsModel = "rtk_fixed"
     rate_hz: float = 5.0
 
 
@@ -56,6 +58,7 @@ class FaultSpec:
     dx_m: float = 0.0
     dy_m: float = 0.0
     rate: float = 0.0
+    quality: Optional[GpsModel] = None  # gps_quality: the receiver's fix (and error model) changes
 
     def validate(self):
         if self.at_s < 0:
@@ -70,6 +73,8 @@ class FaultSpec:
             return "duration_s", f"{self.kind} needs duration_s"
         if self.kind in ("nmea_corruption", "imu_corruption") and not 0.0 < self.rate <= 0.5:
             return "rate", "byte corruption rate must be within 0..0.5 (e.g. 0.01)"
+        if self.kind == "gps_quality" and self.quality is None:
+            return "quality", "gps_quality needs quality: standalone, dgps, rtk_float or rtk_fixed"
         if self.kind == "gps_jump" and not (self.dx_m or self.dy_m):
             return "dx_m", "a gps_jump needs dx_m and/or dy_m"
         return None

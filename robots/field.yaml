@@ -45,3 +45,14 @@ pad:
   turbo_button: rb
   linear_scale: 0.6
   angular_scale: 0.6
+navigation:                  # Park & Kuipers gains and precision parking
+  k1: 1.0
+  k2: 3.0
+  k3: 0.8                    # 1/m: speed slope near the goal
+  beta: 0.1
+  lam: 2.0
+  handover_radius_m: 0.3
+  initial_rotation: false    # turn on the spot toward the line of sight for goals behind
+  park_speed_mps: 0.25
+  settle_s: 1.0
+  staging_m: 1.0

@@ -160,3 +160,40 @@ def test_resume_without_progress_is_refused(tmp_path):
 
     with pytest.raises(NothingToResume, match="nothing to resume"):
         run(tmp_path, resume=True)
+
+
+def test_chamber_confirms_by_its_timed_model_or_times_out():
+    from missionbot.behaviors.base import Status
+    from missionbot.behaviors.chamber import ChamberMove
+
+    cfg = load_robot().chamber
+    relay = []
+    live = {"ok": True}
+    move = ChamberMove(cfg, True, relay.append, lambda: live["ok"])
+    move.start(0.0)
+    t = 0.0
+    while move.tick(t) is Status.RUNNING:
+        t += 0.05
+    assert t == pytest.approx(cfg.travel_s, abs=0.06) and relay[-1] is True
+    # the output never reaches the relay (its controller is gone): a timeout, not a guess
+    live["ok"] = False
+    move = ChamberMove(cfg, False, relay.append, lambda: live["ok"])
+    move.start(0.0)
+    t, status = 0.0, Status.RUNNING
+    while status is Status.RUNNING:
+        t += 0.05
+        status = move.tick(t)
+    assert status is Status.FAILURE and t == pytest.approx(cfg.timeout_s, abs=0.06)
+
+
+def test_a_controller_lost_while_lowering_pauses_and_resumes(tmp_path):
+    """The chamber's controller drops out while lowering: the fault latches, the chamber is raised
+    before anything moves, and the operator resumes."""
+    scenario = Scenario(faults=[FaultSpec(at_s=12.5, kind="feedback_loss", node=Side.RIGHT, duration_s=12.0)])
+    pad = [PadStep(at_s=30.0, press="start"), PadStep(at_s=30.5, press="a")]
+    summary = run(tmp_path, scenario=scenario, pad=pad)
+    assert summary["outcome"] == "completed"
+    kinds = [f["kind"] for f in summary["faults"]]
+    assert "feedback_loss" in kinds
+    assert ("LowerChamber", "Paused") in [(t["from"], t["to"]) for t in summary["transitions"]]
+    assert all(w["measured"] for w in summary["waypoints"])

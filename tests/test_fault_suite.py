@@ -140,3 +140,13 @@ def test_pad_lost_manual(tmp_path):
     assert any(v > 0.2 and mode == "Manual" for t, v, _, mode in log if 3.0 <= t < 4.0)
     assert all(v == 0.0 and not enable for t, v, enable, _ in log if 4.1 <= t < 8.0)
     assert ("mode", "Manual", "Idle", "pad lost") in steps(summary)
+
+
+def test_gps_quality_change(tmp_path):
+    summary = run_scenario(tmp_path, "gps-quality-change")
+    assert summary["outcome"] == "completed"
+    assert all(w["arrived"] and w["measured"] for w in summary["waypoints"])
+    # parked on DGPS at plot-1 (tolerance checked against the estimate), on RTK again at plot-2
+    assert summary["waypoints"][0]["park_error_est_m"] <= 0.05
+    assert summary["waypoints"][1]["park_error_true_m"] <= 0.05
+    assert summary["estimator"]["gps_accepted"] > 200

@@ -25,6 +25,8 @@ def test_recording_holds_transitions_and_path(tmp_path, capsys):
     texts = [row["TextLog:text"][0] for row in data["/log/transitions"]]
     assert any("Measure → RaiseChamber (measure done)" in text for text in texts)
     assert [row["StateChange:state"][0] for row in data["/fsm/mode"]] == ["Auto"]
+    assert data["/fsm/node/left/nmt"][0]["StateChange:state"] == ["Operational"]
+    assert "OperationEnabled" in [row["StateChange:state"][0] for row in data["/fsm/node/right/cia402"]]
     # the true path ends on the last waypoint; the estimate follows it
     true = [row["Points2D:positions"][0] for row in data["/world/robot/true"]]
     est = [row["Points2D:positions"][0] for row in data["/world/robot/estimate"]]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..messages import DriveCommand, Pose
 from .approach import ApproachConfig, GracefulApproach
 from .base import Goal, Output, Status
-from .graceful import MotionLimits
+from .graceful import GracefulGains, MotionLimits
 from .park import ParkConfig, PrecisionPark
 
 
@@ -40,4 +40,16 @@ def motion_limits(robot) -> MotionLimits:
     return MotionLimits(lim.max_speed_mps, lim.max_accel_mps2, lim.max_yaw_rate_rps, lim.max_yaw_accel_rps2)
 
 
-__all__ = ["GracefulGoTo", "motion_limits", "Goal", "DriveCommand"]
+def approach_config(robot, **overrides) -> ApproachConfig:
+    nav = robot.navigation
+    gains = GracefulGains(k1=nav.k1, k2=nav.k2, k3=nav.k3, beta=nav.beta, lam=nav.lam)
+    return ApproachConfig(**{"gains": gains, "handover_radius": nav.handover_radius_m,
+                             "initial_rotation": nav.initial_rotation, **overrides})
+
+
+def park_config(robot) -> ParkConfig:
+    nav = robot.navigation
+    return ParkConfig(approach_speed=nav.park_speed_mps, settle_s=nav.settle_s, staging_m=nav.staging_m)
+
+
+__all__ = ["GracefulGoTo", "motion_limits", "approach_config", "park_config", "Goal", "DriveCommand"]

@@ -77,6 +77,10 @@ class Executive:
             self._healthy_since = now if self._healthy_since is None else self._healthy_since
         else:
             self._healthy_since = None
+        if runner.chamber_fault is not None:
+            self.faults.append(Fault(now, "chamber", FaultKind.CHAMBER, runner.chamber_fault))
+            latching.append(self.faults[-1])
+            runner.chamber_fault = None
         pose = inputs.pose
         if pose is not None and not runner.mission.inside(pose.x, pose.y) and not self.boundary_fault:
             self.boundary_fault = True

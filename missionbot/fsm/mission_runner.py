@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..behaviors.approach import GracefulApproach
+from ..behaviors.goto import approach_config, park_config
 from ..behaviors.base import Goal, Status, wrap
 from ..behaviors.chamber import ChamberMove, Measurement
 from ..behaviors.graceful import MotionLimits
@@ -80,6 +81,7 @@ class MissionRunner:
         self.pause_reason = ""
         self._resume_task: int | None = None
         self._pending_start = False
+        self.chamber_fault: str | None = None  # taken by the executive as a latching fault
         self.now = 0.0
         if progress is not None:
             self._restore(progress)
@@ -170,15 +172,18 @@ class MissionRunner:
 
     # -- the tick ------------------------------------------------------------------------------
     def tick_chamber(self, now: float) -> None:
-        if self.chamber.move is None:
+        move = self.chamber.move
+        if move is None:
             return
-        status = self.chamber.move.tick(now)
+        status = move.tick(now)
         if status is Status.SUCCESS:
-            self.chamber.state = "down" if self.chamber.move.down else "up"
+            self.chamber.state = "down" if move.down else "up"
             self.chamber.move = None
         elif status is Status.FAILURE:
             self.chamber.move = None
             self.chamber.state = "unknown"
+            self.chamber_fault = (f"chamber did not confirm {'down' if move.down else 'up'} "
+                                  f"within {self.robot.chamber.timeout_s:.0f} s")
 
     def _move_chamber(self, now: float, down: bool) -> None:
         self.chamber.state = "lowering" if down else "raising"
@@ -205,11 +210,9 @@ class MissionRunner:
                 self._motion_failed(now, pose)
             return out.command if out.status is Status.RUNNING else DriveCommand.stop()
         if state in (m.LOWER, m.RAISE):
-            if self.chamber.move is None:
-                if self.chamber.state == ("down" if state == m.LOWER else "up"):
-                    self._task_done(now, pose)
-                else:
-                    self._fire("fail", m.FAILED, "chamber did not confirm within its timeout")
+            if self.chamber.move is None and self.chamber.state == ("down" if state == m.LOWER else "up"):
+                self._task_done(now, pose)
+            # a timeout is a fault for the executive (chamber_fault): it pauses, an operator acknowledges
         elif state in (m.MEASURE, m.WAIT):
             before = self.behaviour.done_s
             if self.behaviour.tick(now) is Status.SUCCESS:
@@ -231,7 +234,7 @@ class MissionRunner:
         return Goal(Pose(wp.x, wp.y, wp.yaw), wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, wp.reverse)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
-        self.behaviour = GracefulApproach(self._goal(), self.limits)
+        self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
         if pose is not None:
             self.behaviour.start(now, pose)
         self._pending_start = pose is None
@@ -240,7 +243,7 @@ class MissionRunner:
         if self.state == m.NAVIGATE:
             previous = self.behaviour.previous
             self._fire("arrived", m.PARK, "within the handover radius")
-            self.behaviour = PrecisionPark(self._goal(), self.limits)
+            self.behaviour = PrecisionPark(self._goal(), self.limits, park_config(self.robot))
             self.behaviour.start(now, pose, previous)
             return
         wp, result = self.waypoint, self.results[self.index]

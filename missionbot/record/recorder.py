@@ -57,6 +57,7 @@ class Recorder:
         self.series: dict[str, tuple[list, list]] = defaultdict(lambda: ([], []))
         self.points: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
         self._chamber_state = None
+        self._node_states: dict[str, tuple[str, str]] = {}
         self._flushed_at = 0.0
         self._pose_at = -1.0
         self._transitions = 0
@@ -100,6 +101,12 @@ class Recorder:
         tick = int(round(now * 20))
         for side, node in drive.nodes.items():
             name = side.value
+            states = (node.nmt.state, node.power.state)
+            if self._node_states.get(name) != states:  # the controllers' own machines, as lanes
+                self._node_states[name] = states
+                self._set_time(now)
+                self.rec.log(f"fsm/node/{name}/nmt", rr.StateChange(state=states[0]))
+                self.rec.log(f"fsm/node/{name}/cia402", rr.StateChange(state=states[1]))
             sent = drive.last_sent.get(side)
             if tick % 2 == 0:  # 10 Hz of speed, 5 Hz of electrics
                 if sent is not None:

@@ -62,6 +62,8 @@ class FaultInjector:
                     adapter.set_bus_off(on)
         elif fault.kind == "gps_jump" and self.sim.gps is not None:
             self.sim.gps.offset = [fault.dx_m, fault.dy_m] if on else [0.0, 0.0]
+        elif fault.kind == "gps_quality" and self.sim.gps is not None:
+            self.sim.gps.set_model(fault.quality if on else None)
         elif fault.kind == "gps_dropout" and self.sim.gps is not None:
             self.sim.gps.dropout_until = float("inf") if on else -1.0
         elif fault.kind == "nmea_corruption" and self.sim.gps is not None:

@@ -46,7 +46,7 @@ class SimGps:
     def __init__(self, frame: LocalFrame, model: str, rate_hz: float, port, rng: random.Random,
                  antenna_xy: tuple[float, float] = (0.0, 0.0), start_utc: datetime.datetime | None = None):
         self.frame = frame
-        self.model = MODELS[model]
+        self.model = self.base_model = MODELS[model]
         self.period = 1.0 / rate_hz
         self.port = port
         self.rng = rng
@@ -56,7 +56,6 @@ class SimGps:
         self.offset = [0.0, 0.0]  # injected jump
         self.dropout_until = -1.0
         self.corruption_rate = 0.0
-        self.quality_override: FixQuality | None = None
         self._next = 0.0
         self._last = None
         self.raw_errors: collections.deque = collections.deque(maxlen=20000)  # (t, ex, ey) of the latest fixes
@@ -91,6 +90,12 @@ class SimGps:
             data = self._corrupt(data)
         self.port.write(data)
 
+    def set_model(self, name: str | None) -> None:
+        """A fix-quality change (RTK lost, DGPS back…): its error model and its GGA quality;
+        ``None`` goes back to the scenario's model. The correlated error starts afresh."""
+        self.model = MODELS[name] if name else self.base_model
+        self.wander = [self.rng.gauss(0.0, self.model.wander_sigma) for _ in range(2)]
+
     @property
     def raw_rmse(self) -> float | None:
         """RMSE of every fix sent (against the true antenna position)."""
@@ -99,7 +104,7 @@ class SimGps:
     def _gga(self, utc, lat, lon) -> str:
         lat_text, south = _nmea_angle(lat, 2)
         lon_text, west = _nmea_angle(lon, 3)
-        quality = self.quality_override or self.model.quality
+        quality = self.model.quality
         fields = (utc.strftime("%H%M%S.%f")[:9], lat_text, "S" if south else "N", lon_text, "W" if west else "E",
                   str(int(quality)), "12", f"{self.model.hdop:.1f}", "90.0", "M", "40.0", "M", "", "")
         return str(pynmea2.GGA("GP", "GGA", fields)) + "\r\n"

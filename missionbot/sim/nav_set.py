@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 import random
 
-from ..behaviors.approach import ApproachConfig
 from ..behaviors.base import Goal
 from ..behaviors.baseline import RotateDriveRotate
-from ..behaviors.goto import GracefulGoTo, motion_limits
+from ..behaviors.goto import GracefulGoTo, approach_config, motion_limits, park_config
 from ..config import RobotConfig
 from ..messages import Pose
 from .nav_trial import run_trial
@@ -38,11 +37,11 @@ def cases(seed: int = 7) -> list[tuple[str, Pose]]:
 
 
 def controllers(robot):
-    lim = motion_limits(robot)
+    lim, park = motion_limits(robot), park_config(robot)
     return {
-        "graceful": lambda goal: GracefulGoTo(goal, lim),
-        "graceful+rot": lambda goal: GracefulGoTo(goal, lim, ApproachConfig(initial_rotation=True)),
-        "baseline": lambda goal: RotateDriveRotate(goal, lim),
+        "graceful": lambda goal: GracefulGoTo(goal, lim, approach_config(robot, initial_rotation=False), park),
+        "graceful+rot": lambda goal: GracefulGoTo(goal, lim, approach_config(robot, initial_rotation=True), park),
+        "baseline": lambda goal: RotateDriveRotate(goal, lim, park),
     }
 
 

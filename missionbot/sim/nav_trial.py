@@ -75,7 +75,7 @@ def run_trial(robot: RobotConfig, make_behaviour, start: Pose, goal: Goal, local
         s.runtime.add("localiser", robot.can.command_rate_hz, s.localiser.tick)
         s.runtime.add("warmup", robot.can.command_rate_hz, warmup)
         s.runtime.run(duration=warmup_s)
-        s.runtime._entries = [e for e in s.runtime._entries if e.name != "warmup"]
+        s.runtime.remove("warmup")
     origin = frame_origin(sim.true_pose, start)
     world_goal = Goal(compose(origin, goal.pose), goal.tolerance_m, goal.tolerance_rad, goal.speed, goal.reverse)
     behaviour = make_behaviour(world_goal)
