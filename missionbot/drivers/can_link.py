@@ -6,6 +6,7 @@ and answered by reopening the adapter, so communication never silently stops."""
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from typing import Callable
 
@@ -28,6 +29,7 @@ class CanLink(can.BusABC):
         self.taps: list[Callable[[can.Message], None]] = []
         self.on_error = on_error
         self._last_reopen = float('-inf')
+        self._tap_lock = threading.Lock()  # frames are tapped from the tick and from a Notifier thread
         super().__init__(channel=name)
 
     @property
@@ -74,8 +76,7 @@ class CanLink(can.BusABC):
             self._failed("send error", exc)
             raise can.CanOperationError(str(exc)) from exc
         self.counters.frames_tx += 1
-        for tap in self.taps:
-            tap(msg)
+        self._tap(msg)
 
     def _recv_internal(self, timeout: float | None):
         if self._inner is None:
@@ -93,9 +94,14 @@ class CanLink(can.BusABC):
             self._failed("error frame (bus-off or bus error)", None)
             return None, False
         self.counters.frames_rx += 1
-        for tap in self.taps:
-            tap(msg)
+        self._tap(msg)
         return msg, False
+
+    def _tap(self, msg: can.Message) -> None:
+        if self.taps:
+            with self._tap_lock:  # a log writer's buffer would be torn by two threads at once
+                for tap in self.taps:
+                    tap(msg)
 
     def shutdown(self) -> None:
         if self._inner is not None:
