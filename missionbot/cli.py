@@ -116,6 +116,8 @@ def _kind_of(path: Path) -> str:
     from .yamlsource import load_yaml
 
     data = load_yaml(path)
+    if isinstance(data, list):
+        return "pad script"
     if isinstance(data, dict):
         if "waypoints" in data:
             return "mission"
@@ -123,19 +125,22 @@ def _kind_of(path: Path) -> str:
             return "robot"
         if data.keys() & {"start", "gps", "imu", "wheels", "faults"}:
             return "scenario"
-    raise ConfigError(path, getattr(data, "line", 1), "(top)", "not a mission, robot or scenario file")
+    raise ConfigError(path, getattr(data, "line", 1), "(top)", "not a mission, robot, scenario or pad script file")
 
 
 def _cmd_validate(args) -> int:
     from .mission import load_mission
     from .scenario import load_scenario
+    from .sim.pad import load_pad_script
 
     status = EXIT_OK
+    loaders = {"mission": load_mission, "robot": load_robot, "scenario": load_scenario,
+               "pad script": lambda path: load_pad_script(path, load_robot().pad)}
     for name in args.files:
         path = Path(name)
         try:
             kind = _kind_of(path)
-            {"mission": load_mission, "robot": load_robot, "scenario": load_scenario}[kind](path)
+            loaders[kind](path)
             print(f"{path}: ok ({kind})")
         except ConfigError as exc:
             print(str(exc), file=sys.stderr)

@@ -45,10 +45,11 @@ def load_pad_script(path: str | Path, cfg: PadConfig) -> list[PadStep]:
     data = load_yaml(path)
     steps = bind(list[PadStep], data, path, "")
     for i, step in enumerate(steps):
-        for name in ([step.press] if step.press else []) + step.hold:
-            if name not in cfg.buttons:
-                raise ConfigError(path, data.line_of(i), f"[{i}]", f"unknown button {name!r} "
-                                  f"(known: {', '.join(cfg.buttons)})")
+        for key, names in (("press", [step.press] if step.press else []), ("hold", step.hold)):
+            for name in names:
+                if name not in cfg.buttons:
+                    raise ConfigError(path, data.line_of(i), f"[{i}].{key}", f"unknown button {name!r} "
+                                      f"(known: {', '.join(cfg.buttons)})")
     return steps
 
 
