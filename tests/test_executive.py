@@ -197,3 +197,14 @@ def test_a_controller_lost_while_lowering_pauses_and_resumes(tmp_path):
     assert "feedback_loss" in kinds
     assert ("LowerChamber", "Paused") in [(t["from"], t["to"]) for t in summary["transitions"]]
     assert all(w["measured"] for w in summary["waypoints"])
+
+
+def test_resume_after_a_crash_at_the_very_end_finishes_cleanly(tmp_path):
+    from missionbot.record.journal import Progress
+
+    journal = Journal(tmp_path / "journal.db")
+    journal.save_progress(Progress("demo", 1, 2, None, "Done", 0, 0, "up"))  # killed before clearing
+    journal.close()
+    summary = run(tmp_path, resume=True)
+    assert summary["outcome"] == "completed" and summary["mission_state"] == "Done"
+    assert Journal(tmp_path / "journal.db").load_progress("demo") is None

@@ -140,8 +140,9 @@ class MissionRunner:
     def start(self, now: float, pose: Pose) -> None:
         self.now = now
         if self.state == m.READY:
-            if self.index >= len(self.mission.waypoints):
+            if self.index >= len(self.mission.waypoints):  # a crash between the last commit and the end
                 self._fire("start", m.NAVIGATE, "start")
+                self._fire("skip", m.NEXT, "nothing left to do")
                 self._fire_finish()
                 return
             self._fire("start", m.NAVIGATE, "start")
