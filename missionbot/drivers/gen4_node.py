@@ -118,15 +118,17 @@ class DriveNode:
         self.faults.append(Fault(self.now, self.name, kind, text))
 
     # -- bring-up (blocking; the drive runs a receive thread meanwhile) ------------------------
+    def _sdo_variable(self, index: int, sub: int):
+        obj = self.node.sdo[index]
+        return obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]  # a VAR, or a record's entry
+
     def sdo_write(self, index: int, sub: int, value: int) -> None:
         with self.sdo_lock:
-            obj = self.node.sdo[index]
-            (obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]).raw = value
+            self._sdo_variable(index, sub).raw = value
 
     def sdo_read(self, index: int, sub: int = 0):
         with self.sdo_lock:
-            obj = self.node.sdo[index]
-            return (obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]).raw
+            return self._sdo_variable(index, sub).raw
 
     def configure(self) -> None:
         c = self.can_cfg
@@ -210,11 +212,9 @@ class DriveNode:
             return cia402.CONTROLWORD["disable_voltage"], 0
         self.reset_requested = False
         controlword = self.power.command_toward(enable)
-        if controlword is None:
+        if controlword is None:  # arrived (or waiting for the device): hold where it is
             controlword = cia402.CONTROLWORD["enable_operation" if self.power.state == cia402.ENABLED
                                              else "disable_voltage"]
-            if not enable and self.power.state == cia402.DISABLED:
-                controlword = cia402.CONTROLWORD["disable_voltage"]
         target = int(round(rpm)) if enable and self.power.state == cia402.ENABLED else 0
         return controlword, target
 
