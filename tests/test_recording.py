@@ -50,3 +50,19 @@ def test_no_record_writes_none(tmp_path):
                  "--summary", str(summary_path)]) == 0
     assert "recording" not in json.loads(summary_path.read_text())
     assert not list(tmp_path.glob("*.rrd"))
+
+
+def test_review_opens_the_viewer_bound_to_loopback(tmp_path, monkeypatch):
+    import shutil
+    import subprocess
+
+    recording = tmp_path / "run.rrd"
+    recording.write_bytes(b"")
+    calls = []
+    monkeypatch.setattr(shutil, "which", lambda name: f"/opt/bin/{name}")
+    monkeypatch.setattr(subprocess, "call", lambda command: calls.append(command) or 0)
+    assert main(["review", str(recording)]) == 0
+    assert main(["review", str(recording), "--web"]) == 0
+    assert calls[0] == ["/opt/bin/rerun", str(recording)]
+    assert calls[1][:4] == ["/opt/bin/rerun", "--web-viewer", "--bind", "127.0.0.1"]
+    assert main(["review", str(tmp_path / "missing.rrd")]) == 2
