@@ -1,7 +1,6 @@
 """`missionbot can ...`: commissioning commands for the drive controllers."""
 from __future__ import annotations
 
-import argparse
 import contextlib
 import logging
 import sys

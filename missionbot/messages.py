@@ -6,6 +6,11 @@ import math
 from dataclasses import dataclass, field
 
 
+def wrap_angle(angle: float) -> float:
+    """An angle (rad) into (−π, π]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
 class Side(enum.Enum):
     LEFT = "left"
     RIGHT = "right"

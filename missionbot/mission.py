@@ -10,14 +10,14 @@ from pathlib import Path
 from typing import Any, Literal, Optional
 
 from .estimation.geodesy import LocalFrame
+from .messages import wrap_angle
 from .yamlsource import ConfigError, LocatedDict, bind, load_yaml
 
 TASK_NAMES = ("lower_chamber", "measure", "raise_chamber", "wait")
 
 
 def compass_deg_to_yaw(heading_deg: float) -> float:
-    yaw = math.radians(90.0 - heading_deg)
-    return math.atan2(math.sin(yaw), math.cos(yaw))
+    return wrap_angle(math.radians(90.0 - heading_deg))
 
 
 def yaw_to_compass_deg(yaw: float) -> float:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,9 +50,6 @@ class RunOptions:
     record_path: str | None = None  # default runs/<mission>-<run id>.rrd
     view: bool = False  # also stream the recording live to a viewer
 
-
-def wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:

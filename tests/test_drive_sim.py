@@ -131,6 +131,7 @@ def test_simulated_master_heartbeat_consumer(session):
     assert sim_left.error_history[0] & 0xFFFF == g4.EMCY_HEARTBEAT
     assert sim_left.error_history[0] >> 16 == g4.FAULT_MASTER_HEARTBEAT
     assert abs(sim_left.drive.rpm) < abs(session.drive.nodes[Side.LEFT].feedback.motor_rpm)  # braking
+    assert sim_left.fault_log[-1][0] - start <= 0.5  # neutral within 500 ms of the master's silence
 
 
 def test_emcy_latches_until_acknowledged(session):

@@ -1,6 +1,5 @@
 """The drive-mode and mission tables walked transition by transition, and the executive end to
 end on the simulated robot: override and resume, heartbeat loss, GPS hold, pad loss."""
-import math
 from pathlib import Path
 
 import pytest

@@ -3,8 +3,6 @@ expected outcome asserted — what stops, what is recorded, what resumes — and
 (kill -9 mid-measurement: test_resume.py; malformed missions: test_mission_files.py.)"""
 from pathlib import Path
 
-import pytest
-
 from missionbot import gen4_objects as g4
 from missionbot.config import load_robot
 from missionbot.messages import Side

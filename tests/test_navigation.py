@@ -3,7 +3,6 @@ import math
 
 import pytest
 
-from missionbot.behaviors.approach import ApproachConfig
 from missionbot.behaviors.base import Goal, Status, along_and_across
 from missionbot.behaviors.baseline import RotateDriveRotate
 from missionbot.behaviors.goto import GracefulGoTo, motion_limits

@@ -6,8 +6,8 @@ import logging
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose
-from .base import Goal, Output, Status, wrap
+from ..messages import DriveCommand, Pose, wrap_angle as wrap
+from .base import Goal, Output, Status
 from .graceful import GracefulGains, MotionLimits, control, limit, polar
 
 logger = logging.getLogger(__name__)

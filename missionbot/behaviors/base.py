@@ -30,9 +30,6 @@ class Output:
     phase: str = ""
 
 
-def wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
-
 
 def along_and_across(pose: Pose, goal: Pose) -> tuple[float, float]:
     """The robot's position in the goal's frame: along the goal heading (negative before the

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ..messages import DriveCommand, Pose
-from .base import Goal, Output, Status, wrap
+from ..messages import DriveCommand, Pose, wrap_angle as wrap
+from .base import Goal, Output, Status
 from .graceful import MotionLimits, limit
 from .park import ParkConfig, PrecisionPark
 

@@ -11,9 +11,9 @@ import logging
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose
+from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from .approach import ApproachConfig, GracefulApproach
-from .base import Goal, Output, Status, along_and_across, wrap
+from .base import Goal, Output, Status, along_and_across
 from .graceful import MotionLimits, limit
 
 logger = logging.getLogger(__name__)

@@ -11,7 +11,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-from ..messages import ImuReading
+from ..messages import ImuReading, wrap_angle as wrap
 
 logger = logging.getLogger(__name__)
 
@@ -48,9 +48,6 @@ def build_packet(fmt: str, *values) -> bytes:
 def continuous_command(reply_command: int) -> bytes:
     return bytes([CMD_CONTINUOUS, 0xC1, 0x29, reply_command])
 
-
-def wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from ..messages import FixQuality, GpsFix, GpsVelocity, ImuReading, Pose
+from ..messages import FixQuality, GpsFix, GpsVelocity, ImuReading, Pose, wrap_angle as wrap
 from .odometry import OdometryReading
 
 logger = logging.getLogger(__name__)
@@ -33,9 +33,6 @@ N = 11
 CHI2_1DOF = 10.83  # 99.9 %
 CHI2_2DOF = 13.82
 
-
-def wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..config import RobotConfig
-from ..messages import GpsFix, GpsVelocity, ImuReading, Side
+from ..messages import GpsFix, GpsVelocity, ImuReading, Side, wrap_angle
 from .ekf import EstimatorConfig, PoseEstimator
 from .odometry import odometry
 
@@ -36,7 +36,7 @@ class TruthScore:
     def add(self, estimate, truth) -> None:
         self.n += 1
         self.position_sq += (estimate.x - truth.x) ** 2 + (estimate.y - truth.y) ** 2
-        self.heading_sq += math.atan2(math.sin(estimate.yaw - truth.yaw), math.cos(estimate.yaw - truth.yaw)) ** 2
+        self.heading_sq += wrap_angle(estimate.yaw - truth.yaw) ** 2
 
     @property
     def position_rmse(self) -> float | None:

@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
-from ..behaviors.base import Goal, Status, wrap
+from ..behaviors.base import Goal, Status
 from ..behaviors.chamber import ChamberMove, Measurement
 from ..behaviors.graceful import MotionLimits
 from ..behaviors.park import PrecisionPark
 from ..config import RobotConfig
-from ..messages import DriveCommand, Pose
+from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import Journal, Progress
 from . import mission as m

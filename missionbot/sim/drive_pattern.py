@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass, field
 
 from ..config import RobotConfig
-from ..messages import DriveCommand
+from ..messages import DriveCommand, wrap_angle
 from ..scenario import Scenario
 from ..session import open_session
 
@@ -60,7 +60,7 @@ def run_pattern(robot: RobotConfig, scenario: Scenario, seconds: float, *, seed:
         if localiser.ekf.initialised and now >= warmup_s:
             est, true = localiser.ekf.pose, sim.true_pose
             result.position_errors.append(math.hypot(est.x - true.x, est.y - true.y))
-            result.heading_errors.append(math.atan2(math.sin(est.yaw - true.yaw), math.cos(est.yaw - true.yaw)))
+            result.heading_errors.append(wrap_angle(est.yaw - true.yaw))
 
     s.runtime.add("localiser", robot.can.command_rate_hz, localiser.tick)
     s.runtime.add("control", robot.can.command_rate_hz, control)

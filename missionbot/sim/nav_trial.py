@@ -6,9 +6,9 @@ import math
 import time
 from dataclasses import dataclass, field
 
-from ..behaviors.base import Goal, Status, wrap
+from ..behaviors.base import Goal, Status
 from ..config import RobotConfig
-from ..messages import DriveCommand, Pose
+from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import yaw_to_compass_deg
 from ..scenario import GpsSpec, ImuSpec, Scenario, StartSpec
 from ..session import open_session

@@ -6,7 +6,7 @@ import random
 from dataclasses import dataclass, field
 
 from ..config import Geometry
-from ..messages import Pose
+from ..messages import Pose, wrap_angle
 
 FIELD_DATUM = (59.6650, 10.7790)  # where the simulated field lies (WGS84) when a mission gives no datum
 
@@ -30,7 +30,7 @@ class World:
         yaw_mid = self.pose.yaw + omega * dt / 2.0
         x = self.pose.x + v * math.cos(yaw_mid) * dt
         y = self.pose.y + v * math.sin(yaw_mid) * dt
-        yaw = math.atan2(math.sin(self.pose.yaw + omega * dt), math.cos(self.pose.yaw + omega * dt))
+        yaw = wrap_angle(self.pose.yaw + omega * dt)
         self.pose = Pose(x, y, yaw)
         self.v, self.omega = v, omega
         self.distance += abs(v) * dt
