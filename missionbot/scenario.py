@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Optional
 
-from .messages import Side
+from .messages import Pose, Side
+from .mission import compass_deg_to_yaw
 from .yamlsource import bind, load_yaml
 
 logger = logging.getLogger(__name__)
@@ -23,7 +24,11 @@ NEEDS_DURATION = {"gps_dropout", "imu_stop"}
 class StartSpec:
     x: float = 0.0
     y: float = 0.0
-    heading_deg: float = 90.0
+    heading_deg: float = 90.0  # compass degrees
+
+    @property
+    def pose(self) -> Pose:
+        return Pose(self.x, self.y, compass_deg_to_yaw(self.heading_deg))
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,6 @@ from .drivers.gps_nmea import GpsReceiver, open_port
 from .drivers.imu_3dmgx3 import CMD_EULER, CMD_EULER_RATES, Imu3dmGx3, ImuMounting
 from .estimation.geodesy import LocalFrame
 from .estimation.localiser import Localiser
-from .messages import Pose
 from .runtime import Runtime
 from .scenario import Scenario
 
@@ -46,24 +45,20 @@ class Session:
 
 
 def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: bool = False, seed: int = 0,
-                 can_log: str | Path | None = None, start: Pose | None = None, slip: float = 0.0,
+                 can_log: str | Path | None = None, slip: float = 0.0,
                  keep_stats: bool = False, scenario: Scenario | None = None, frame: LocalFrame | None = None,
                  sensors: bool = False, gps_device: str | None = None, imu_device: str | None = None) -> Session:
     """``sensors``: also open the GPS and IMU (simulated where their device is "sim") and the
     localiser; ``frame``: the mission's local frame (else the simulated field's, or the first fix)."""
     spec = parse_can_spec(can_spec or robot.can.spec)
     scenario = scenario or Scenario()
-    if start is None:
-        from .mission import compass_deg_to_yaw
-
-        start = Pose(scenario.start.x, scenario.start.y, compass_deg_to_yaw(scenario.start.heading_deg))
     slip = slip or scenario.wheels.slip
     sim = None
     if spec.is_sim:
         from .sim.robot import PHYSICS_RATE_HZ, SimRobot
 
         clock = WallClock() if realtime else SimClock()
-        sim = SimRobot(robot, clock.now, seed=seed, start=start, slip=slip)
+        sim = SimRobot(robot, clock.now, seed=seed, start=scenario.start.pose, slip=slip)
         sim.power_on(clock.now())
         link = CanLink(sim.adapter, name="sim", stamp=clock.now)
     else:

@@ -7,8 +7,6 @@ import threading
 from ..clock import WallClock
 from ..config import RobotConfig
 from ..estimation.geodesy import LocalFrame
-from ..messages import Pose
-from ..mission import compass_deg_to_yaw
 from ..runtime import Runtime
 from ..scenario import Scenario
 from .gps import SimGps
@@ -27,8 +25,7 @@ class SimHardware:
     def __init__(self, robot: RobotConfig, seed: int = 0, pty: bool = False, scenario: Scenario | None = None):
         scenario = scenario or Scenario()
         self.clock = WallClock()
-        start = Pose(scenario.start.x, scenario.start.y, compass_deg_to_yaw(scenario.start.heading_deg))
-        self.robot = SimRobot(robot, self.clock.now, seed=seed, start=start, slip=scenario.wheels.slip)
+        self.robot = SimRobot(robot, self.clock.now, seed=seed, start=scenario.start.pose, slip=scenario.wheels.slip)
         self.runtime = Runtime(self.clock)
         self.runtime.add("sim", PHYSICS_RATE_HZ, self._tick)
         self.bridge = SlcanPtyBridge(self.robot.hub).start() if pty else None
