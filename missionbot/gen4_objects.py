@@ -3,6 +3,9 @@ simulated controller rely on. From Sevcon's public Gen4 documentation; confirm a
 unit's EDS. Scaled values are in the controller's units: 1/16 A, 1/16 V, rpm."""
 from __future__ import annotations
 
+import functools
+import os
+
 DEVICE_TYPE = 0xFFFF0192
 CONTROLWORD = 0x6040
 STATUSWORD = 0x6041
@@ -64,3 +67,17 @@ FAULT_GENERIC = 0x4301
 
 def sevcon_fault_text(fault_id: int) -> str:
     return SEVCON_FAULTS.get(fault_id, f"Sevcon fault 0x{fault_id:04X} (not in the fault list)")
+
+
+def object_dictionary(eds_path: str | os.PathLike, node_id: int):
+    """The EDS parsed once per process (and again only when the file changes): the driver's and
+    the simulated controller's nodes only read it, each keeps its values elsewhere."""
+    path = os.fspath(eds_path)
+    return _parse_eds(path, os.stat(path).st_mtime_ns, node_id)
+
+
+@functools.lru_cache(maxsize=16)
+def _parse_eds(path: str, _mtime_ns: int, node_id: int):
+    import canopen
+
+    return canopen.import_od(path, node_id)

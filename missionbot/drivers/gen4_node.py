@@ -5,6 +5,7 @@ feedback decoded from TPDOs into typed readings, a per-node watchdog on the loop
 RPDO1 command frame built each tick."""
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 
@@ -16,6 +17,7 @@ from ..fsm import cia402, nmt
 from ..kinematics import motor_rpm_to_wheel_speed
 from ..messages import EmcyReport, Fault, FaultKind, PowerReading, Side, WheelFeedback
 from .emcy import decode_emcy
+from .pdo_layout import pdo_layout
 
 logger = logging.getLogger(__name__)
 
@@ -40,7 +42,7 @@ class DriveNode:
         self.cfg = node_cfg
         self.can_cfg = can_cfg
         self.geometry = geometry
-        self.node = canopen.RemoteNode(node_cfg.node_id, eds_path)
+        self.node = canopen.RemoteNode(node_cfg.node_id, g4.object_dictionary(eds_path, node_cfg.node_id))
         self.node.sdo.RESPONSE_TIMEOUT = can_cfg.sdo_timeout_s
         network.add_node(self.node)
         self.sdo_lock = threading.Lock()  # canopen's SDO client is not thread-safe
@@ -62,6 +64,9 @@ class DriveNode:
         network.subscribe(0x700 + node_cfg.node_id, self._on_heartbeat)
         self.node.emcy.add_callback(self._on_emcy)
         self._power_values: dict = {}
+        self._command_layout = None  # RPDO1 and RPDO2 as one struct each, once configured
+        self._outputs_layout = None
+        self.has_outputs = False
 
     # -- receive callbacks (run while the drive pumps the bus, so self.now is the loop time) --
     def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
@@ -87,9 +92,15 @@ class DriveNode:
         self._raised.discard(FaultKind.EMCY)  # every EMCY is news
         self._fault(FaultKind.EMCY, report.text)
 
-    def _on_tpdo(self, pdo_map) -> None:
-        # decode_raw directly: Variable.raw logs and formats the index on every read
-        values = {(var.index, var.subindex): var.od.decode_raw(var.data) for var in pdo_map}
+    def _on_tpdo(self, layout, pdo_map) -> None:
+        if layout is None:  # decode_raw directly: Variable.raw logs and formats on every read
+            values = {(var.index, var.subindex): var.od.decode_raw(var.data) for var in pdo_map}
+        elif len(pdo_map.data) < layout.packer.size:
+            logger.warning("%s: %s frame of %d bytes, %d mapped: ignored", self.name, pdo_map.name,
+                           len(pdo_map.data), layout.packer.size)
+            return
+        else:
+            values = layout.unpack(pdo_map.data)
         if (g4.VELOCITY_ACTUAL, 0) in values or (g4.STATUSWORD, 0) in values:
             statusword = values.get((g4.STATUSWORD, 0), self.feedback.statusword if self.feedback else 0)
             rpm = float(values.get((g4.VELOCITY_ACTUAL, 0), self.feedback.motor_rpm if self.feedback else 0.0))
@@ -145,7 +156,11 @@ class DriveNode:
         self._check_mapping()
         for pdo_map in self.node.tpdo.map.values():
             if pdo_map.enabled:
-                pdo_map.add_callback(self._on_tpdo)
+                pdo_map.add_callback(functools.partial(self._on_tpdo, pdo_layout(pdo_map)))
+        self._command_layout = pdo_layout(self.node.rpdo[1])
+        outputs = self.node.rpdo[2]
+        self.has_outputs = outputs.enabled and [(v.index, v.subindex) for v in outputs] == g4.RPDO2_MAP
+        self._outputs_layout = pdo_layout(outputs) if self.has_outputs else None
 
     def _write_mapping(self) -> None:
         for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, g4.RPDO2_MAP]),
@@ -218,24 +233,25 @@ class DriveNode:
         target = int(round(rpm)) if enable and self.power.state == cia402.ENABLED else 0
         return controlword, target
 
-    @property
-    def has_outputs(self) -> bool:
-        rpdo = self.node.rpdo[2]
-        return rpdo.enabled and [(v.index, v.subindex) for v in rpdo] == g4.RPDO2_MAP
-
     def send_outputs(self, outputs: dict[int, bool]) -> None:
         """RPDO2: the contactor outputs 2 and 3 (output 1, the line contactor, is never ours)."""
         if not self.has_outputs:
             return
         rpdo = self.node.rpdo[2]
-        for var in rpdo:
-            var.raw = g4.CONTACTOR_ON if outputs.get(var.subindex, False) else 0
-        rpdo.transmit()
+        values = [g4.CONTACTOR_ON if outputs.get(sub, False) else 0 for _index, sub in g4.RPDO2_MAP]
+        self._send(rpdo, self._outputs_layout, values)
 
     def send_command(self, controlword: int, target_rpm: int) -> None:
         rpdo = self.node.rpdo[1]
         if len(rpdo.map) != len(g4.RPDO1_MAP):
             return  # not configured (bring-up did not finish): nothing to send it with
-        rpdo[0].raw = controlword
-        rpdo[1].raw = target_rpm
+        self._send(rpdo, self._command_layout, [controlword, target_rpm])
+
+    @staticmethod
+    def _send(rpdo, layout, values: list[int]) -> None:
+        if layout is not None:
+            rpdo.data = layout.pack(*values)
+        else:
+            for var, value in zip(rpdo, values):
+                var.raw = value
         rpdo.transmit()

@@ -93,7 +93,8 @@ class PoseEstimator:
         self._last_fix_t: float | None = None
         self._last_innovation: np.ndarray | None = None
         self._last_accepted_quality: FixQuality | None = None
-        self._eye = np.eye(N)
+        self._F = np.eye(N)
+        self._q = np.zeros(N)
 
     @property
     def _offset_variance(self) -> float:
@@ -161,13 +162,13 @@ class PoseEstimator:
         x = self.kf.x
         yaw, v, w = x[IYAW, 0], x[IV, 0], x[IW, 0]
         c, s = math.cos(yaw), math.sin(yaw)
-        F = self._eye.copy()
+        F = self._F  # the identity but for the five entries set here, every call
         F[IX, IYAW], F[IX, IV] = -v * s * dt, c * dt
         F[IY, IYAW], F[IY, IV] = v * c * dt, s * dt
         F[IYAW, IW] = dt
         cfg = self.cfg
         dist, turn = abs(v) * dt, abs(w) * dt
-        q = np.zeros(N)
+        q = self._q
         q[IX] = q[IY] = cfg.pos_noise_per_m ** 2 * dist + 1e-10  # random walks in distance, not time
         q[IYAW] = cfg.yaw_noise_per_rad ** 2 * turn + cfg.yaw_noise_per_m ** 2 * dist + 1e-10
         q[IV] = (cfg.accel_noise * dt) ** 2
@@ -179,7 +180,9 @@ class PoseEstimator:
         x[IY, 0] += v * s * dt
         x[IYAW, 0] = wrap(yaw + w * dt)
         self.kf.x = x
-        self.kf.P = F @ self.kf.P @ F.T + np.diag(q)
+        P = F @ self.kf.P @ F.T
+        P.flat[::N + 1] += q
+        self.kf.P = P
 
     # -- updates -------------------------------------------------------------------------------
     def _update(self, z: np.ndarray, H: np.ndarray, hx: np.ndarray, R: np.ndarray, gate: float | None,
@@ -202,76 +205,58 @@ class PoseEstimator:
         self.kf.x[IYAW, 0] = wrap(self.kf.x[IYAW, 0])
         return True, y
 
-    # measurement rows: (H, z, h(x), R, is_angle), each 1 × N
-    def _odometry_rows(self, odo: OdometryReading) -> list:
-        x = self.kf.x
-        rows = []
-        for index, value, variance in ((IV, odo.v, odo.var_v), (IW, odo.omega, odo.var_omega)):
-            H = np.zeros((1, N))
-            H[0, index] = 1.0
-            rows.append((H, value, x[index, 0], variance, False))
-        return rows
+    # The motion measurements of one tick (odometry v and ω, gyro, compass) as stacked rows.
+    def _motion_rows(self, odo: OdometryReading | None, reading: ImuReading | None):
+        x, P = self.kf.x, self.kf.P
+        H = np.zeros((4, N))
+        z, hx, r = np.zeros((4, 1)), np.zeros((4, 1)), np.zeros(4)
+        n, angles = 0, ()
+        if odo is not None:
+            H[0, IV], z[0, 0], hx[0, 0], r[0] = 1.0, odo.v, x[IV, 0], odo.var_v
+            H[1, IW], z[1, 0], hx[1, 0], r[1] = 1.0, odo.omega, x[IW, 0], odo.var_omega
+            n = 2
+        if reading is not None:
+            H[n, IW] = H[n, IBG] = 1.0
+            z[n, 0], hx[n, 0], r[n] = reading.yaw_rate, x[IW, 0] + x[IBG, 0], self.cfg.gyro_sigma ** 2
+            if self._gated(H[n], z[n, 0] - hx[n, 0], r[n], P):
+                n += 1
+            else:
+                H[n] = 0.0
+            yaw = x[IYAW, 0]
+            c1, s1, c2, s2 = math.cos(yaw), math.sin(yaw), math.cos(2 * yaw), math.sin(2 * yaw)
+            coeff = x[IC0:IB2 + 1, 0]
+            H[n, IYAW] = 1.0 - coeff[1] * s1 + coeff[2] * c1 - 2 * coeff[3] * s2 + 2 * coeff[4] * c2
+            H[n, IC0:IB2 + 1] = (1.0, c1, s1, c2, s2)
+            z[n, 0], hx[n, 0], r[n] = reading.yaw, yaw + self.compass_offset(yaw), self.cfg.compass_sigma ** 2
+            if self._gated(H[n], wrap(z[n, 0] - hx[n, 0]), r[n], P):
+                angles = (n,)
+                n += 1
+                self.health.compass_accepted += 1
+            else:
+                self.health.compass_rejected += 1
+        return H[:n], z[:n], hx[:n], np.diag(r[:n]), angles
 
-    def _gyro_row(self, reading: ImuReading):
-        x = self.kf.x
-        H = np.zeros((1, N))
-        H[0, IW] = H[0, IBG] = 1.0
-        return H, reading.yaw_rate, x[IW, 0] + x[IBG, 0], self.cfg.gyro_sigma ** 2, False
-
-    def _compass_row(self, reading: ImuReading):
-        x = self.kf.x
-        yaw = x[IYAW, 0]
-        c1, s1, c2, s2 = math.cos(yaw), math.sin(yaw), math.cos(2 * yaw), math.sin(2 * yaw)
-        coeff = x[IC0:IB2 + 1, 0]
-        H = np.zeros((1, N))
-        H[0, IYAW] = 1.0 - coeff[1] * s1 + coeff[2] * c1 - 2 * coeff[3] * s2 + 2 * coeff[4] * c2
-        H[0, IC0:IB2 + 1] = [1.0, c1, s1, c2, s2]
-        return H, reading.yaw, yaw + self.compass_offset(yaw), self.cfg.compass_sigma ** 2, True
-
-    def _gated(self, row, gate: float | None) -> bool:
-        H, z, hx, r, is_angle = row
-        y = wrap(z - hx) if is_angle else z - hx
-        return gate is None or y * y / (float((H @ self.kf.P @ H.T)[0, 0]) + r) <= gate
-
-    def _update_rows(self, rows: list) -> None:
-        """One filterpy update with the rows stacked (independent measurements of one instant)."""
-        if not rows:
-            return
-        H = np.vstack([row[0] for row in rows])
-        z = np.array([[row[1]] for row in rows], dtype=float)
-        hx = np.array([[row[2]] for row in rows], dtype=float)
-        R = np.diag([row[3] for row in rows])
-        angles = tuple(i for i, row in enumerate(rows) if row[4])
-        self._update(z, H, hx, R, None, angle_rows=angles)
+    @staticmethod
+    def _gated(h: np.ndarray, innovation: float, r: float, P: np.ndarray) -> bool:
+        return innovation * innovation / (float(h @ P @ h) + r) <= CHI2_1DOF
 
     def update_odometry(self, odo: OdometryReading) -> None:
-        if not self.initialised:
-            return
-        self.predict(odo.t)
-        self._update_rows(self._odometry_rows(odo))
+        self.update_motion(odo, None)
 
     def update_imu(self, reading: ImuReading) -> None:
         self.update_motion(None, reading)
 
     def update_motion(self, odo: OdometryReading | None, reading: ImuReading | None) -> None:
-        """Wheel odometry, gyro and compass of one tick in a single update; the gyro and the
-        compass are gated one by one first."""
+        """Wheel odometry, gyro and compass of one tick in a single update (independent
+        measurements of one instant); the gyro and the compass are gated one by one first."""
         if reading is not None:
             self._last_compass = reading
-        if not self.initialised:
+        if not self.initialised or (odo is None and reading is None):
             return
         self.predict(max(r.t for r in (odo, reading) if r is not None))
-        rows = self._odometry_rows(odo) if odo is not None else []
-        if reading is not None:
-            gyro, compass = self._gyro_row(reading), self._compass_row(reading)
-            if self._gated(gyro, CHI2_1DOF):
-                rows.append(gyro)
-            if self._gated(compass, CHI2_1DOF):
-                rows.append(compass)
-                self.health.compass_accepted += 1
-            else:
-                self.health.compass_rejected += 1
-        self._update_rows(rows)
+        H, z, hx, R, angles = self._motion_rows(odo, reading)
+        if len(z):
+            self._update(z, H, hx, R, None, angle_rows=angles)
 
     def update_gps(self, fix: GpsFix) -> bool:
         if not self.initialised:

@@ -75,7 +75,7 @@ class SimGen4:
         self.hub = hub
         self.silent = False
         self.faults = SimGen4Faults()
-        self.local = canopen.LocalNode(node_id, eds_path)
+        self.local = canopen.LocalNode(node_id, g4.object_dictionary(eds_path, node_id))
         self.network = _HubNetwork(hub, self)
         self.network.add_node(self.local)
         # NMT and the heartbeat are handled here on the sim clock, not by canopen's thread-based slave
