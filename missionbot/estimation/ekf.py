@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
+from filterpy.kalman import KalmanFilter
 
 from ..messages import FixQuality, GpsFix, GpsVelocity, ImuReading, Pose, wrap_angle as wrap
 from .odometry import OdometryReading
@@ -81,7 +81,7 @@ class _RejectRun:
 class PoseEstimator:
     def __init__(self, cfg: EstimatorConfig = EstimatorConfig()):
         self.cfg = cfg
-        self.kf = ExtendedKalmanFilter(dim_x=N, dim_z=2)
+        self.kf = KalmanFilter(dim_x=N, dim_z=2)
         self.kf.x = np.zeros((N, 1))
         self.t: float | None = None
         self.health = EstimatorHealth()
@@ -160,7 +160,7 @@ class PoseEstimator:
         dt = t - self.t
         self.t = t
         x = self.kf.x
-        yaw, v, w = x[IYAW, 0], x[IV, 0], x[IW, 0]
+        yaw, v, w = x[IYAW:IW + 1, 0].tolist()  # plain floats: numpy scalars are slow one by one
         c, s = math.cos(yaw), math.sin(yaw)
         F = self._F  # the identity but for the five entries set here, every call
         F[IX, IYAW], F[IX, IV] = -v * s * dt, c * dt
@@ -195,46 +195,50 @@ class PoseEstimator:
             if float((y.T @ np.linalg.solve(S, y))[0, 0]) > gate:
                 return False, y
 
-        def residual(a, b):
-            r = a - b
-            for row in angle_rows:
-                r[row, 0] = wrap(r[row, 0])
-            return r
-
-        self.kf.update(z, lambda _x: H, lambda _x: hx, R=R, residual=residual)
+        # linearised about the prior: with z' = y + H·x, filterpy's residual z' − H·x is the
+        # (angle-wrapped) innovation of the nonlinear model, and its update is the EKF's
+        self.kf.update(y + H @ self.kf.x, R=R, H=H)
         self.kf.x[IYAW, 0] = wrap(self.kf.x[IYAW, 0])
         return True, y
 
     # The motion measurements of one tick (odometry v and ω, gyro, compass) as stacked rows.
     def _motion_rows(self, odo: OdometryReading | None, reading: ImuReading | None):
-        x, P = self.kf.x, self.kf.P
+        P = self.kf.P
+        x = self.kf.x[:, 0].tolist()
         H = np.zeros((4, N))
-        z, hx, r = np.zeros((4, 1)), np.zeros((4, 1)), np.zeros(4)
-        n, angles = 0, ()
+        z, hx, r = [], [], []
+        angles = ()
         if odo is not None:
-            H[0, IV], z[0, 0], hx[0, 0], r[0] = 1.0, odo.v, x[IV, 0], odo.var_v
-            H[1, IW], z[1, 0], hx[1, 0], r[1] = 1.0, odo.omega, x[IW, 0], odo.var_omega
-            n = 2
+            H[0, IV] = H[1, IW] = 1.0
+            z += [odo.v, odo.omega]
+            hx += [x[IV], x[IW]]
+            r += [odo.var_v, odo.var_omega]
         if reading is not None:
+            n = len(z)
             H[n, IW] = H[n, IBG] = 1.0
-            z[n, 0], hx[n, 0], r[n] = reading.yaw_rate, x[IW, 0] + x[IBG, 0], self.cfg.gyro_sigma ** 2
-            if self._gated(H[n], z[n, 0] - hx[n, 0], r[n], P):
+            gyro = x[IW] + x[IBG]
+            if self._gated(H[n], reading.yaw_rate - gyro, self.cfg.gyro_sigma ** 2, P):
+                z.append(reading.yaw_rate)
+                hx.append(gyro)
+                r.append(self.cfg.gyro_sigma ** 2)
                 n += 1
             else:
                 H[n] = 0.0
-            yaw = x[IYAW, 0]
+            yaw, c0, a1, b1, a2, b2 = x[IYAW], *x[IC0:IB2 + 1]
             c1, s1, c2, s2 = math.cos(yaw), math.sin(yaw), math.cos(2 * yaw), math.sin(2 * yaw)
-            coeff = x[IC0:IB2 + 1, 0]
-            H[n, IYAW] = 1.0 - coeff[1] * s1 + coeff[2] * c1 - 2 * coeff[3] * s2 + 2 * coeff[4] * c2
+            H[n, IYAW] = 1.0 - a1 * s1 + b1 * c1 - 2 * a2 * s2 + 2 * b2 * c2
             H[n, IC0:IB2 + 1] = (1.0, c1, s1, c2, s2)
-            z[n, 0], hx[n, 0], r[n] = reading.yaw, yaw + self.compass_offset(yaw), self.cfg.compass_sigma ** 2
-            if self._gated(H[n], wrap(z[n, 0] - hx[n, 0]), r[n], P):
+            compass = yaw + c0 + a1 * c1 + b1 * s1 + a2 * c2 + b2 * s2
+            if self._gated(H[n], wrap(reading.yaw - compass), self.cfg.compass_sigma ** 2, P):
+                z.append(reading.yaw)
+                hx.append(compass)
+                r.append(self.cfg.compass_sigma ** 2)
                 angles = (n,)
-                n += 1
                 self.health.compass_accepted += 1
             else:
                 self.health.compass_rejected += 1
-        return H[:n], z[:n], hx[:n], np.diag(r[:n]), angles
+        n = len(z)
+        return H[:n], np.array(z).reshape(n, 1), np.array(hx).reshape(n, 1), np.diag(r), angles
 
     @staticmethod
     def _gated(h: np.ndarray, innovation: float, r: float, P: np.ndarray) -> bool:
