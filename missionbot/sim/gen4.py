@@ -105,6 +105,7 @@ class SimGen4:
         self.last_heartbeat_sent: float | None = None
         self.rpdo_count = 0
         self._rx_dispatch: dict[int, callable] = {}
+        self._pdos_stale = True
 
     # -- power and NMT ---------------------------------------------------------------------
     def power_on(self, now: float) -> None:
@@ -148,7 +149,14 @@ class SimGen4:
         self._consumer_node = (entry >> 16) & 0x7F
         self._consumer_ms = entry & 0xFFFF
 
+    def _refresh_pdos(self) -> None:
+        if self._pdos_stale:
+            self._compile_pdos()
+
     def _compile_pdos(self) -> None:
+        """The PDOs as the object dictionary now defines them (after the writes of a bring-up,
+        once: not after each of its many SDO writes)."""
+        self._pdos_stale = False
         for number in (1, 2):
             self.rpdos[number] = self._read_pdo(0x1400 + number - 1, 0x1600 + number - 1)
         for number in (1, 2, 3):
@@ -179,11 +187,13 @@ class SimGen4:
         elif can_id == 0x600 + self.node_id:
             if self.nmt_state != NMT_STOPPED:
                 self.network.notify(can_id, msg.data, msg.timestamp)
-        elif can_id in self._rx_dispatch:
-            if self.nmt_state == NMT_OPERATIONAL:
-                self._receive_rpdo(self._rx_dispatch[can_id], msg.data)
-        elif can_id == 0x700 + self._consumer_node and self._consumer_ms:
-            self._master_heard_at = self.hub.now()  # the bus clock: frames arrive between ticks too
+        else:
+            self._refresh_pdos()
+            if can_id in self._rx_dispatch:
+                if self.nmt_state == NMT_OPERATIONAL:
+                    self._receive_rpdo(self._rx_dispatch[can_id], msg.data)
+            elif can_id == 0x700 + self._consumer_node and self._consumer_ms:
+                self._master_heard_at = self.hub.now()  # the bus clock: frames arrive between ticks too
 
     def _nmt_command(self, command: int) -> None:
         if command in (NMT_RESET_NODE, NMT_RESET_COMMUNICATION):
@@ -263,7 +273,7 @@ class SimGen4:
         if index == g4.HEARTBEAT_CONSUMER or 0x1400 <= index <= 0x1BFF:
             self.local.data_store.setdefault(index, {})[subindex] = bytes(data)
             self._load_consumer()
-            self._compile_pdos()
+            self._pdos_stale = True
 
     # -- faults ---------------------------------------------------------------------------
     def raise_fault(self, emcy_code: int, fault_id: int) -> None:
@@ -308,6 +318,7 @@ class SimGen4:
                 self.network.send_message(0x700 + self.node_id, bytes([self.nmt_state]))
                 self.last_heartbeat_sent = now
         if operational and not self.faults.tpdo_stopped:
+            self._refresh_pdos()
             for pdo in self.tpdos.values():
                 if pdo.valid and pdo.event_ms and now >= pdo.next_due:
                     pdo.next_due = max(pdo.next_due + pdo.event_ms / 1000.0, now)
