@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+from array import array
 from collections import defaultdict
 from pathlib import Path
 
@@ -63,8 +64,8 @@ class Recorder:
         self._transitions = 0
         self._faults = 0
         self._fixes = 0
-        self.truth: list[tuple[float, float]] = []
-        self.estimate: list[tuple[float, float]] = []
+        self.truth = array("d")  # x, y, x, y, …: an hour's path in kilobytes, not megabytes
+        self.estimate = array("d")
         self._log_static(mission)
 
     def _log_static(self, mission) -> None:
@@ -128,9 +129,9 @@ class Recorder:
         ekf = localiser.ekf if localiser is not None else None
         if tick % PATH_DECIMATION == 0:  # the paths drawn at the end: 2 Hz is plenty, and stays small
             if sim is not None:
-                self.truth.append((sim.true_pose.x, sim.true_pose.y))
+                self.truth.extend((sim.true_pose.x, sim.true_pose.y))
             if ekf is not None and ekf.initialised:
-                self.estimate.append((ekf.pose.x, ekf.pose.y))
+                self.estimate.extend((ekf.pose.x, ekf.pose.y))
         self._log_events(now, executive, localiser)
         if now - self._pose_at >= POSE_EVERY_S:
             self._pose_at = now
@@ -197,9 +198,9 @@ class Recorder:
         self.flush(now)
         self._set_time(now)
         if self.truth:
-            self.rec.log("world/path/true", rr.LineStrips2D([self.truth], colors=TRUE_COLOUR, radii=0.03))
+            self.rec.log("world/path/true", rr.LineStrips2D([np.frombuffer(self.truth).reshape(-1, 2)], colors=TRUE_COLOUR, radii=0.03))
         if self.estimate:
-            self.rec.log("world/path/estimate", rr.LineStrips2D([self.estimate], colors=ESTIMATE_COLOUR,
+            self.rec.log("world/path/estimate", rr.LineStrips2D([np.frombuffer(self.estimate).reshape(-1, 2)], colors=ESTIMATE_COLOUR,
                                                                 radii=0.02))
         parked = [(wp, r) for wp, r in zip(mission.waypoints, summary["waypoints"]) if r["arrived"]]
         if parked:
