@@ -198,9 +198,9 @@ class Recorder:
         self.flush(now)
         self._set_time(now)
         if self.truth:
-            self.rec.log("world/path/true", rr.LineStrips2D([np.frombuffer(self.truth).reshape(-1, 2)], colors=TRUE_COLOUR, radii=0.03))
+            self.rec.log("world/path/true", rr.LineStrips2D([_xy(self.truth)], colors=TRUE_COLOUR, radii=0.03))
         if self.estimate:
-            self.rec.log("world/path/estimate", rr.LineStrips2D([np.frombuffer(self.estimate).reshape(-1, 2)], colors=ESTIMATE_COLOUR,
+            self.rec.log("world/path/estimate", rr.LineStrips2D([_xy(self.estimate)], colors=ESTIMATE_COLOUR,
                                                                 radii=0.02))
         parked = [(wp, r) for wp, r in zip(mission.waypoints, summary["waypoints"]) if r["arrived"]]
         if parked:
@@ -211,6 +211,10 @@ class Recorder:
         self.rec.log("log/summary", rr.TextLog(f"outcome {summary['outcome']} after {now:.1f} s", level="INFO"))
         self.rec.flush()
         self.rec.disconnect()
+
+
+def _xy(flat: array) -> np.ndarray:
+    return np.frombuffer(flat).reshape(-1, 2)
 
 
 def read_recording(path: str | Path) -> dict[str, list[dict]]:

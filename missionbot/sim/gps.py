@@ -58,7 +58,7 @@ class SimGps:
         self.corruption_rate = 0.0
         self._next = 0.0
         self._last = None
-        self.raw_errors: collections.deque = collections.deque(maxlen=5000)  # (t, ex, ey) of the latest fixes (the benchmarks)
+        self.raw_errors: collections.deque = collections.deque(maxlen=5000)  # (t, ex, ey), for the benchmarks
         self._raw_sq, self._raw_n = 0.0, 0
 
     def tick(self, now: float, pose: Pose, speed: float) -> None:
