@@ -23,6 +23,7 @@ from .gen4_node import BringUpError, DriveNode
 logger = logging.getLogger(__name__)
 
 NMT_START, NMT_PRE_OPERATIONAL, NMT_RESET_COMMUNICATION = 0x01, 0x80, 0x82
+RX_THREAD_POLL_S = 0.002
 
 
 class CanopenDrive:
@@ -48,8 +49,9 @@ class CanopenDrive:
     # -- bring-up and shutdown (blocking) ----------------------------------------------------
     @contextlib.contextmanager
     def background_rx(self):
-        """python-can's Notifier delivers frames while a blocking SDO exchange waits."""
-        notifier = can.Notifier(self.link, [MessageListener(self.network)], timeout=0.02)
+        """python-can's Notifier delivers frames while a blocking SDO exchange waits. Its receive
+        timeout is short because stopping it waits for the receive in progress to time out."""
+        notifier = can.Notifier(self.link, [MessageListener(self.network)], timeout=RX_THREAD_POLL_S)
         try:
             yield
         finally:
