@@ -108,14 +108,29 @@ def hour_mission_text(hours: float = 1.0) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _rss_mb(pid: int) -> float | None:
+def _memory_mb(pid: int) -> tuple[float, float] | None:
+    """Resident set and its anonymous part (the rest is shared-library pages) of a process."""
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
+        fields = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                      if ":" in line)
+        return int(fields["VmRSS"].split()[0]) / 1024.0, int(fields["RssAnon"].split()[0]) / 1024.0
+    except (OSError, KeyError, ValueError):
         return None
-    return None
+
+
+_IMPORTS_OF_A_RUN = "import missionbot.cli, missionbot.run, missionbot.sim.robot, missionbot.session"
+
+
+def import_floor() -> dict:
+    """Resident memory of a process that has only imported what a run imports, with and without
+    the recorder: what no change to missionbot's own code can go below."""
+    figures = {}
+    for key, extra in (("rss_mb_imports_norecord", ""), ("rss_mb_imports_record", ", missionbot.record.recorder")):
+        code = (f"{_IMPORTS_OF_A_RUN}{extra}\n"
+                "print(next(l for l in open('/proc/self/status') if l.startswith('VmRSS')).split()[1])")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+        figures[key] = int(out) / 1024.0
+    return figures
 
 
 def hour_run() -> dict:
@@ -127,18 +142,20 @@ def hour_run() -> dict:
         proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "run", str(mission), "--db",
                                  f"{tmp}/j.db", "--summary", str(summary), "--max-sim-s", "7200"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        samples = []
+        samples, anon = [], []
         while proc.poll() is None:
-            rss = _rss_mb(proc.pid)
-            if rss is not None:
-                samples.append(rss)
+            memory = _memory_mb(proc.pid)
+            if memory is not None:
+                samples.append(memory[0])
+                anon.append(memory[1])
             time.sleep(1.0)
         data = json.loads(summary.read_text())
         rrd_mb = Path(data["recording"]).stat().st_size / 1e6
     hours = data["sim_time_s"] / 3600.0
     third = max(1, len(samples) // 3)
     return {"rss_mb_1h": max(samples) if samples else math.nan, "rss_mb_first_third": max(samples[:third]),
-            "rss_mb_last_third": max(samples[-third:]), "rrd_mb_per_h": rrd_mb / hours,
+            "rss_mb_last_third": max(samples[-third:]), "rss_anon_mb_1h": max(anon) if anon else math.nan,
+            "rrd_mb_per_h": rrd_mb / hours,
             "hour_sim_s": data["sim_time_s"], "hour_outcome": data["outcome"],
             "hour_speedup_record": data["sim_time_s"] / data["wall_time_s"]}
 
@@ -164,6 +181,7 @@ def run_all(progress=None) -> dict:
              ("heartbeat loss", heartbeat_reaction),
              ("20 Hz real-time loop", realtime_loop),
              ("navigation set", parking),
+             ("import floor", import_floor),
              ("one-hour mission", hour_run)]
     for name, step in steps:
         if progress is not None:
