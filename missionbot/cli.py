@@ -44,7 +44,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--wait-for-pad", action="store_true", help="start in Idle; the pad's A starts the mission")
     run.add_argument("--no-record", action="store_true", help="write no rerun recording")
     run.add_argument("--record", dest="record_path", default=None, help="the recording's path (default runs/…rrd)")
-    run.add_argument("--view", action="store_true", help="stream the recording live to a rerun viewer")
+    run.add_argument("--view", action="store_true",
+                     help="also stream the recording live to the rerun viewer on 127.0.0.1:9876 (started if none is there)")
 
     validate = sub.add_parser("validate", help="check mission, robot or scenario files")
     validate.add_argument("files", nargs="+")
@@ -179,19 +180,18 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_review(args) -> int:
-    import shutil
     import subprocess
+
+    from .record.viewer import ViewerUnavailable, review_command
 
     if not Path(args.recording).exists():
         print(f"{args.recording}: no such recording", file=sys.stderr)
         return EXIT_BAD_INPUT
-    viewer = shutil.which("rerun")
-    if viewer is None:
-        print("the rerun viewer is not installed (pip install rerun-sdk)", file=sys.stderr)
+    try:
+        command = review_command(args.recording, args.web)
+    except ViewerUnavailable as exc:
+        print(str(exc), file=sys.stderr)
         return EXIT_RUN_FAILED
-    command = [viewer, args.recording]
-    if args.web:
-        command = [viewer, "--web-viewer", "--bind", "127.0.0.1", args.recording]
     return subprocess.call(command)
 
 

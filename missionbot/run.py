@@ -17,6 +17,7 @@ from .fsm.executive import Executive, ExecutiveInputs
 from .fsm.mission_runner import MissionRunner
 from .mission import Mission
 from .record.journal import Journal
+from .record.viewer import VIEWER_PORT
 from .scenario import Scenario
 from .session import open_session
 
@@ -49,6 +50,7 @@ class RunOptions:
     record: bool = True
     record_path: str | None = None  # default runs/<mission>-<run id>.rrd
     view: bool = False  # also stream the recording live to a viewer
+    viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
 
 
 
@@ -80,15 +82,12 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     recorder = None
     if opts.record:
         try:
-            from .record.recorder import Recorder
-        except ImportError as exc:
+            recorder = _open_recorder(mission, opts, run_id)
+        except ValueError:  # nothing has moved: the run ends before it starts
             session.close()
+            journal.end_run(run_id, "not started")
             journal.close()
-            raise RecordingUnavailable("recording needs rerun-sdk: pip install -e '.[record]', "
-                                       f"or run with --no-record ({exc})") from None
-
-        path = opts.record_path or str(Path(opts.db).parent / f"{mission.name}-{run_id}.rrd")
-        recorder = Recorder(path, f"{mission.name}-{run_id}", mission, live=opts.view)
+            raise
     injector = None
     if sim is not None and scenario.faults:
         from .sim.faults import FaultInjector
@@ -148,6 +147,16 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         # the summary beside the recording, for `missionbot report`
         recorder.path.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _open_recorder(mission: Mission, opts: RunOptions, run_id: int):
+    try:
+        from .record.recorder import Recorder
+    except ImportError as exc:
+        raise RecordingUnavailable("recording needs rerun-sdk: pip install -e '.[record]', "
+                                   f"or run with --no-record ({exc})") from None
+    path = opts.record_path or str(Path(opts.db).parent / f"{mission.name}-{run_id}.rrd")
+    return Recorder(path, f"{mission.name}-{run_id}", mission, live=opts.view, viewer_port=opts.viewer_port)
 
 
 def _open_pad(robot: RobotConfig, opts: RunOptions, session) -> Gamepad | None:

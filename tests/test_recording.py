@@ -52,17 +52,28 @@ def test_no_record_writes_none(tmp_path):
     assert not list(tmp_path.glob("*.rrd"))
 
 
-def test_review_opens_the_viewer_bound_to_loopback(tmp_path, monkeypatch):
+def test_review_opens_the_viewer_bound_to_loopback_with_analytics_off(tmp_path, monkeypatch):
     import shutil
     import subprocess
 
     recording = tmp_path / "run.rrd"
     recording.write_bytes(b"")
-    calls = []
+    calls, asked = [], []
+    analytics = {"enabled": True}
+
+    def fake_run(command, **kwargs):
+        asked.append(command[1:])
+        if command[1:] == ["analytics", "disable"]:
+            analytics["enabled"] = False
+        return subprocess.CompletedProcess(command, 0, json.dumps({"analytics_enabled": analytics["enabled"]}), "")
+
     monkeypatch.setattr(shutil, "which", lambda name: f"/opt/bin/{name}")
     monkeypatch.setattr(subprocess, "call", lambda command: calls.append(command) or 0)
+    monkeypatch.setattr(subprocess, "run", fake_run)
     assert main(["review", str(recording)]) == 0
     assert main(["review", str(recording), "--web"]) == 0
-    assert calls[0] == ["/opt/bin/rerun", str(recording)]
+    assert calls[0] == ["/opt/bin/rerun", "--bind", "127.0.0.1", str(recording)]
     assert calls[1][:4] == ["/opt/bin/rerun", "--web-viewer", "--bind", "127.0.0.1"]
+    # turned off once, before the first viewer; the second review finds it off
+    assert asked == [["analytics", "config"], ["analytics", "disable"], ["analytics", "config"]]
     assert main(["review", str(tmp_path / "missing.rrd")]) == 2

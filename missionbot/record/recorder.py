@@ -19,12 +19,15 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from . import viewer
+
 logger = logging.getLogger(__name__)
 
 TIMELINE = "sim_time"
 FLUSH_EVERY_S = 10.0
 POSE_EVERY_S = 0.5
 PATH_DECIMATION = 10  # of the 20 Hz ticks
+LIVE_FLUSH_TIMEOUT_S = 5.0
 WAYPOINT_COLOUR = (40, 180, 60)
 TRUE_COLOUR, ESTIMATE_COLOUR, GPS_COLOUR = (230, 60, 40), (40, 110, 230), (120, 120, 120)
 
@@ -46,14 +49,19 @@ def blueprint():
 
 
 class Recorder:
-    def __init__(self, path: str | Path, run_name: str, mission, live: bool = False):
+    def __init__(self, path: str | Path, run_name: str, mission, live: bool = False,
+                 viewer_port: int = viewer.VIEWER_PORT):
+        """``live``: also stream to a viewer on 127.0.0.1:viewer_port (started if none is there)."""
         self.rr = rr
         self.path = Path(path)
+        self.live = live
+        if live:
+            viewer.ensure_viewer(viewer_port)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rr.RecordingStream("missionbot", recording_id=run_name)
         sinks = [rr.FileSink(str(self.path))]
         if live:
-            sinks.append(rr.GrpcSink())  # a viewer started with `rerun` (it listens on 127.0.0.1)
+            sinks.append(rr.GrpcSink(viewer.grpc_url(viewer_port)))
         self.rec.set_sinks(*sinks, default_blueprint=blueprint())
         self.series: dict[str, tuple[list, list]] = defaultdict(lambda: ([], []))
         self.points: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
@@ -209,7 +217,11 @@ class Recorder:
                 labels=[f"{wp.id}: {r['park_error_est_m'] * 100:.1f} cm, {r['park_error_est_deg']:.1f}°"
                         if r["park_error_est_m"] is not None else wp.id for wp, r in parked]))
         self.rec.log("log/summary", rr.TextLog(f"outcome {summary['outcome']} after {now:.1f} s", level="INFO"))
-        self.rec.flush()
+        try:
+            # bounded when live: a viewer closed during the run must not hold the run's end
+            self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self.live else 1e38)
+        except RuntimeError as exc:
+            logger.warning("live viewer: %s (the recording file is complete)", exc)
         self.rec.disconnect()
 
 

@@ -1,0 +1,75 @@
+"""`missionbot run --view`: streams to a viewer on 127.0.0.1, and without one fails before
+anything moves instead of hanging at the end of the run."""
+import shutil
+import socket
+import sqlite3
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rerun", reason="rerun-sdk is not installed")
+
+from missionbot.config import load_robot  # noqa: E402
+from missionbot.mission import load_mission  # noqa: E402
+from missionbot.record import viewer  # noqa: E402
+from missionbot.record.recorder import read_recording  # noqa: E402
+from missionbot.run import RunOptions, run_mission  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+needs_viewer = pytest.mark.skipif(shutil.which("rerun") is None, reason="the rerun executable is not on PATH")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def own_rerun_config(tmp_path, monkeypatch):
+    """The rerun processes of a test keep their settings in the test's folder, not the user's."""
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+
+
+@needs_viewer
+def test_view_streams_to_a_viewer_listening_on_loopback(tmp_path, own_rerun_config):
+    port = _free_port()
+    server = subprocess.Popen(["rerun", "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 10.0
+        while not viewer.listening(port) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert viewer.listening(port)
+        start = time.monotonic()
+        summary = run_mission(load_mission(ROOT / "missions/short.yaml"), load_robot(),
+                              RunOptions(db=str(tmp_path / "j.db"), view=True, viewer_port=port))
+        assert time.monotonic() - start < 20.0
+        assert summary["outcome"] == "completed"
+        data = read_recording(summary["recording"])  # the file has everything the viewer was sent
+        assert len(data["/world/robot/true"]) > 20
+        assert server.poll() is None  # the viewer took the stream and is still there
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+@needs_viewer
+def test_view_without_a_viewer_fails_before_anything_moves(tmp_path, monkeypatch, own_rerun_config):
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
+        monkeypatch.delenv(name, raising=False)  # the viewer rerun would start cannot open a window
+    port = _free_port()
+    db = tmp_path / "j.db"
+    start = time.monotonic()
+    with pytest.raises(viewer.ViewerUnavailable, match=f"127.0.0.1:{port}"):
+        run_mission(load_mission(ROOT / "missions/short.yaml"), load_robot(),
+                    RunOptions(db=str(db), view=True, viewer_port=port))
+    assert time.monotonic() - start < viewer.START_TIMEOUT_S + 5.0
+    assert not list(tmp_path.glob("*.rrd"))
+    with sqlite3.connect(db) as journal:
+        assert journal.execute("SELECT outcome FROM runs").fetchall() == [("not started",)]
+        assert journal.execute("SELECT COUNT(*) FROM measurements").fetchone() == (0,)
+    assert not viewer.listening(port)
