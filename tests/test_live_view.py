@@ -1,6 +1,8 @@
 """`missionbot run --view`: streams to a viewer on 127.0.0.1, and without one fails before
 anything moves instead of hanging at the end of the run."""
+import os
 import shutil
+import signal
 import socket
 import sqlite3
 import subprocess
@@ -38,7 +40,7 @@ def own_rerun_config(tmp_path, monkeypatch):
 def test_view_streams_to_a_viewer_listening_on_loopback(tmp_path, own_rerun_config):
     port = _free_port()
     server = subprocess.Popen(["rerun", "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 10.0
         while not viewer.listening(port) and time.monotonic() < deadline:
@@ -53,7 +55,7 @@ def test_view_streams_to_a_viewer_listening_on_loopback(tmp_path, own_rerun_conf
         assert len(data["/world/robot/true"]) > 20
         assert server.poll() is None  # the viewer took the stream and is still there
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)  # `rerun` is a launcher: the server is its child
         server.wait(timeout=10)
 
 

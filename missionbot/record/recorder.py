@@ -24,7 +24,11 @@ from . import viewer
 logger = logging.getLogger(__name__)
 
 TIMELINE = "sim_time"
-FLUSH_EVERY_S = 10.0
+# rerun's file sink keeps some memory for every chunk it writes (rerun-io/rerun#12623, open in
+# 0.41): each series' columns go out every 30 s, a chunk per series, so an hour stays a few MB.
+# A fault sends them at once, so what led up to it is in the file when it happens.
+FLUSH_EVERY_S = 30.0
+LIVE_FLUSH_EVERY_S = 2.0  # someone is watching
 POSE_EVERY_S = 0.5
 PATH_DECIMATION = 10  # of the 20 Hz ticks
 LIVE_FLUSH_TIMEOUT_S = 5.0
@@ -55,6 +59,7 @@ class Recorder:
         self.rr = rr
         self.path = Path(path)
         self.live = live
+        self.flush_every_s = LIVE_FLUSH_EVERY_S if live else FLUSH_EVERY_S
         if live:
             viewer.ensure_viewer(viewer_port)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -140,11 +145,11 @@ class Recorder:
                 self.truth.extend((sim.true_pose.x, sim.true_pose.y))
             if ekf is not None and ekf.initialised:
                 self.estimate.extend((ekf.pose.x, ekf.pose.y))
-        self._log_events(now, executive, localiser)
         if now - self._pose_at >= POSE_EVERY_S:
             self._pose_at = now
             self._log_poses(now, sim, ekf)
-        if now - self._flushed_at >= FLUSH_EVERY_S:
+        new_faults = self._log_events(now, executive, localiser)
+        if new_faults or now - self._flushed_at >= self.flush_every_s:
             self.flush(now)
 
     def _log_poses(self, now: float, sim, ekf) -> None:
@@ -160,8 +165,11 @@ class Recorder:
             p = ekf.pose
             self._add_point("world/robot/estimate", now, (p.x, p.y), 0.12, ESTIMATE_COLOUR)
 
-    def _log_events(self, now: float, executive, localiser) -> None:
+    def _log_events(self, now: float, executive, localiser) -> int:
+        """Transitions and faults since the last tick, and the new GPS fixes buffered; returns the
+        number of new faults."""
         rr = self.rr
+        new_faults = len(executive.faults) - self._faults
         transitions = executive.transitions
         if len(transitions) > self._transitions:
             for t in transitions[self._transitions:]:
@@ -182,6 +190,7 @@ class Recorder:
             self._fixes = log.fix_count
             for t, x, y, sigma, accepted in fixes:
                 self._add_point("world/gps", t, (x, y), max(sigma, 0.02), GPS_COLOUR if accepted else (250, 160, 0))
+        return new_faults
 
     def flush(self, now: float) -> None:
         rr = self.rr

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import tempfile
@@ -17,6 +19,7 @@ logger = logging.getLogger(__name__)
 VIEWER_HOST = "127.0.0.1"
 VIEWER_PORT = 9876  # rerun's default: a `rerun` started by hand is found there
 START_TIMEOUT_S = 5.0
+STAY_UP_S = 1.0
 
 
 class ViewerUnavailable(ValueError):
@@ -65,6 +68,14 @@ def review_command(recording: str | Path, web: bool) -> list[str]:
     return [viewer, "--bind", VIEWER_HOST, str(recording)]
 
 
+def _still_running(process: subprocess.Popen, seconds: float) -> bool:
+    try:
+        process.wait(timeout=seconds)
+    except subprocess.TimeoutExpired:
+        return True
+    return False
+
+
 def ensure_viewer(port: int = VIEWER_PORT) -> None:
     """A viewer listening on 127.0.0.1:port: the one already there, or a native viewer started
     now (it stays open after the run). Raises ViewerUnavailable when neither is possible."""
@@ -77,12 +88,14 @@ def ensure_viewer(port: int = VIEWER_PORT) -> None:
                                    stdout=subprocess.DEVNULL, stderr=errors, start_new_session=True)
         deadline = time.monotonic() + START_TIMEOUT_S
         while time.monotonic() < deadline and process.poll() is None:
-            if listening(port):
+            # the viewer listens before it opens its window: only one that is still up a moment
+            # later (it found a display) will take the stream
+            if listening(port) and _still_running(process, STAY_UP_S):
                 logger.info("started the rerun viewer on %s:%d", VIEWER_HOST, port)
                 return
             time.sleep(0.1)
         if process.poll() is None:
-            process.terminate()
+            os.killpg(process.pid, signal.SIGTERM)  # `rerun` is a launcher: its viewer is a child
             reason = f"it did not listen within {START_TIMEOUT_S:.0f} s"
         else:
             errors.seek(0)
