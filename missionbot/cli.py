@@ -38,7 +38,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", default=None, help="write the run summary JSON here")
     run.add_argument("--can-log", default=None, help="write CAN traffic (.log candump, .asc, .blf)")
     run.add_argument("--max-sim-s", type=float, default=3600.0)
-    run.add_argument("--pad", dest="pad_script", default=None, help="scripted pad timeline (simulation)")
+    run.add_argument("--pad", dest="pad_script", default=None, help="scripted pad timeline (simulation; default: the scenario's pad)")
     run.add_argument("--resume", action="store_true", help="continue this mission where the journal left it")
     run.add_argument("--db", default="runs/missionbot.db", help="the robot's journal (SQLite)")
     run.add_argument("--wait-for-pad", action="store_true", help="start in Idle; the pad's A starts the mission")
@@ -88,7 +88,8 @@ def _cmd_run(args) -> int:
     robot = load_robot(args.hw or args.robot)
     mission = load_mission(args.mission)
     scenario = load_scenario(args.scenario) if args.scenario else None
-    pad_script = load_pad_script(args.pad_script, robot.pad) if args.pad_script else None
+    pad_path = args.pad_script or (scenario.pad if scenario else None)  # --pad, else the scenario's own
+    pad_script = load_pad_script(pad_path, robot.pad) if pad_path else None
     opts = RunOptions(can_spec=args.can_spec, gps_device=args.gps_device, imu_device=args.imu_device,
                       seed=args.seed, realtime=args.realtime, scenario=scenario, pad_script=pad_script,
                       can_log=args.can_log, max_sim_s=args.max_sim_s, db=args.db, resume=args.resume,
@@ -124,7 +125,7 @@ def _kind_of(path: Path) -> str:
             return "mission"
         if "geometry" in data or "can" in data:
             return "robot"
-        if data.keys() & {"start", "gps", "imu", "wheels", "faults"}:
+        if data.keys() & {"start", "gps", "imu", "wheels", "faults", "pad"}:
             return "scenario"
     raise ConfigError(path, getattr(data, "line", 1), "(top)", "not a mission, robot, scenario or pad script file")
 

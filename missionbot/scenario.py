@@ -1,6 +1,7 @@
 """Scenario files (simulation only): start pose, error models and timed fault injections."""
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -8,7 +9,7 @@ from typing import Literal, Optional
 
 from .messages import Pose, Side
 from .mission import compass_deg_to_yaw
-from .yamlsource import bind, load_yaml
+from .yamlsource import ConfigError, bind, load_yaml
 
 logger = logging.getLogger(__name__)
 
@@ -92,7 +93,15 @@ class Scenario:
     imu: ImuSpec = field(default_factory=ImuSpec)
     wheels: WheelsSpec = field(default_factory=WheelsSpec)
     faults: list[FaultSpec] = field(default_factory=list)
+    pad: Optional[str] = None  # the pad script an operator plays in it, beside this file
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    return bind(Scenario, load_yaml(path), path)
+    data = load_yaml(path)
+    scenario = bind(Scenario, data, path)
+    if scenario.pad is None:
+        return scenario
+    pad = Path(path).parent / scenario.pad
+    if not pad.is_file():
+        raise ConfigError(path, data.line_of("pad"), "pad", f"no such pad script: {pad}")
+    return dataclasses.replace(scenario, pad=str(pad))

@@ -97,6 +97,17 @@ def _type_name(tp: Any) -> str:
     return str(tp).replace("typing.", "")
 
 
+def _kind(data: Any) -> str:
+    """What a YAML value is, in the words of its file."""
+    if data is None:
+        return "empty"
+    for kind, name in ((bool, "true/false"), (dict, "a mapping"), (list, "a list"), (str, "a string"),
+                       ((int, float), "a number")):
+        if isinstance(data, kind):
+            return name
+    return type(data).__name__
+
+
 def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0) -> Any:
     """Build ``cls`` (a dataclass, a scalar, an enum, a list or dict of them) from YAML data."""
     origin = typing.get_origin(cls)
@@ -113,14 +124,14 @@ def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0)
         return data
     if origin is list:
         if not isinstance(data, list):
-            raise ConfigError(file, line, where, f"must be a list, not {type(data).__name__}")
+            raise ConfigError(file, getattr(data, "line", line) or 1, where, f"must be a list, not {_kind(data)}")
         return [
             bind(args[0], item, file, f"{field}[{i}]", data.line_of(i) if isinstance(data, LocatedList) else line)
             for i, item in enumerate(data)
         ]
     if origin is dict:
         if not isinstance(data, dict):
-            raise ConfigError(file, line, where, "must be a mapping")
+            raise ConfigError(file, getattr(data, "line", line) or 1, where, f"must be a mapping, not {_kind(data)}")
         return {
             k: bind(args[1], v, file, f"{field}.{k}" if field else k,
                     data.line_of(k) if isinstance(data, LocatedDict) else line)
@@ -158,7 +169,7 @@ def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0)
 def _bind_dataclass(cls: type, data: Any, file: str | Path, field: str, line: int) -> Any:
     where = field or "(top)"
     if not isinstance(data, dict):
-        raise ConfigError(file, line, where, f"must be a mapping, not {type(data).__name__}")
+        raise ConfigError(file, getattr(data, "line", line) or 1, where, f"must be a mapping, not {_kind(data)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     line_of = data.line_of if isinstance(data, LocatedDict) else (lambda _k: line)

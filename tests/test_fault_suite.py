@@ -1,15 +1,20 @@
 """The fault-injection suite: every scenario in scenarios/ on the demo mission, each with its
 expected outcome asserted — what stops, what is recorded, what resumes — and nothing lost.
 (kill -9 mid-measurement: test_resume.py; malformed missions: test_mission_files.py.)"""
+import json
 from pathlib import Path
 
+import pytest
+
 from missionbot import gen4_objects as g4
+from missionbot.cli import main
 from missionbot.config import load_robot
 from missionbot.messages import Side
 from missionbot.mission import load_mission
 from missionbot.run import RunOptions, run_mission
 from missionbot.scenario import load_scenario
 from missionbot.sim.pad import load_pad_script
+from missionbot.yamlsource import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -17,9 +22,9 @@ SCENARIOS = ROOT / "scenarios"
 
 def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0):
     robot = load_robot()
-    pad_file = SCENARIOS / f"{name}.pad.yaml"
-    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=load_scenario(SCENARIOS / f"{name}.yaml"),
-                      pad_script=load_pad_script(pad_file, robot.pad) if pad_file.exists() else None,
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=scenario,
+                      pad_script=load_pad_script(scenario.pad, robot.pad) if scenario.pad else None,
                       observer=observer, max_sim_s=max_sim_s, record=False)
     summary = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot, opts)
     return summary
@@ -40,6 +45,23 @@ def test_every_scenario_is_covered():
     names = {p.name.split(".")[0] for p in SCENARIOS.glob("*.yaml")}
     tested = {n[len("test_"):].replace("_", "-") for n in globals() if n.startswith("test_")}
     assert names <= tested, names - tested
+    # each pad script is the one its scenario names
+    for pad in SCENARIOS.glob("*.pad.yaml"):
+        assert load_scenario(SCENARIOS / pad.name.replace(".pad.yaml", ".yaml")).pad == str(pad)
+
+
+def test_a_scenario_plays_its_own_pad_script_from_the_command_line(tmp_path):
+    summary = tmp_path / "s.json"
+    assert main(["run", str(ROOT / "missions/demo.yaml"), "--scenario", str(SCENARIOS / "heartbeat-loss.yaml"),
+                 "--no-record", "--max-sim-s", "200", "--db", str(tmp_path / "j.db"), "--summary", str(summary)]) == 0
+    assert any(t["cause"] == "acknowledged" for t in json.loads(summary.read_text())["transitions"])
+
+
+def test_a_scenario_naming_a_missing_pad_script_is_refused(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("faults: []\npad: nowhere.pad.yaml\n")
+    with pytest.raises(ConfigError, match=r"s.yaml:2: pad: no such pad script"):
+        load_scenario(path)
 
 
 def test_heartbeat_loss(tmp_path):

@@ -55,7 +55,8 @@ CASES = [
      "waypoints[1].heading_deg", 4, "missing key"),
     ("name: m\nwaypoints:\n  - {id: a, x: 1, y: 2, heading_deg: 0\n", "yaml", 4, ""),
     ("name: m\nname: n\nwaypoints: []\n", "name", 2, "duplicate key"),
-    ("name: m\nwaypoints: plot-1\n", "waypoints", 2, "must be a list"),
+    ("name: m\nwaypoints: plot-1\n", "waypoints", 2, "must be a list, not a string"),
+    ("name: m\nwaypoints:\n  - [1, 2, 90]\n", "waypoints[0]", 3, "must be a mapping, not a list"),
 ]
 
 
