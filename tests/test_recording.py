@@ -33,8 +33,17 @@ def test_recording_holds_transitions_and_path(tmp_path, capsys):
     assert math.hypot(true[-1][0] - 6.0, true[-1][1] - 5.0) < 0.05
     assert len(true) > 100 and len(est) > 100
     assert len(data["/world/gps"]) == summary["estimator"]["gps_accepted"] + summary["estimator"]["gps_rejected"]
-    times = [row["sim_time"] for row in data["/drive/rpm/left/actual"]]
+    # both sides' speeds in one entity, commanded and actual, named; actual follows commanded
+    rpm = [row for row in data["/drive/rpm"] if row.get("sim_time") is not None]
+    times = [row["sim_time"] for row in rpm]
     assert times == sorted(times) and times[-1] > 50.0
+    names = next(row for row in data["/drive/rpm"] if row.get("SeriesLines:names"))["SeriesLines:names"]
+    assert names == ["left commanded", "left actual", "right commanded", "right actual"]
+    moving = [row["Scalars:scalars"] for row in rpm if abs(row["Scalars:scalars"][0]) > 500.0]
+    assert len(moving) > 50
+    assert sum(abs(left_actual - left_commanded) < 0.2 * abs(left_commanded)
+               for left_commanded, left_actual, _, _ in moving) > 0.8 * len(moving)
+    assert all(len(row["Scalars:scalars"]) == 4 for row in data["/drive/current"] if row.get("sim_time") is not None)
     labels = data["/world/parking"][0]["Points2D:labels"]
     assert labels[0].startswith("plot-1: ")
     # and the report reads the same run

@@ -19,16 +19,28 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..messages import Side
 from . import viewer
 
 logger = logging.getLogger(__name__)
 
 TIMELINE = "sim_time"
 # rerun's file sink keeps some memory for every chunk it writes (rerun-io/rerun#12623, open in
-# 0.41): each series' columns go out every 30 s, a chunk per series, so an hour stays a few MB.
-# A fault sends them at once, so what led up to it is in the file when it happens.
-FLUSH_EVERY_S = 30.0
+# 0.41), and a flush writes a chunk per entity: so the time series are one entity per quantity,
+# both sides in it (SERIES), and go out every 15 s. A fault sends them at once, so what led up
+# to it is in the file when it happens.
+FLUSH_EVERY_S = 15.0
 LIVE_FLUSH_EVERY_S = 2.0  # someone is watching
+SIDES = (Side.LEFT, Side.RIGHT)
+SERIES = {  # entity → the names of its series, in the order of each row's values
+    "drive/rpm": ("left commanded", "left actual", "right commanded", "right actual"),  # 10 Hz
+    "drive/current": ("left Iq", "left Id", "right Iq", "right Id"),  # 5 Hz from here on
+    "drive/battery_current": ("left", "right"),
+    "drive/voltage": ("left capacitor", "right capacitor"),
+    "drive/heatsink": ("left", "right"),
+    "drive/pad": ("linear", "angular", "enable"),
+}
+NAN = float("nan")  # a value not known yet (no feedback before the first TPDO): a gap
 POSE_EVERY_S = 0.5
 PATH_DECIMATION = 10  # of the 20 Hz ticks
 LIVE_FLUSH_TIMEOUT_S = 5.0
@@ -68,7 +80,7 @@ class Recorder:
         if live:
             sinks.append(rr.GrpcSink(viewer.grpc_url(viewer_port)))
         self.rec.set_sinks(*sinks, default_blueprint=blueprint())
-        self.series: dict[str, tuple[list, list]] = defaultdict(lambda: ([], []))
+        self.series: dict[str, tuple[list, list]] = {path: ([], []) for path in SERIES}
         self.points: dict[str, tuple[list, list, list, list]] = defaultdict(lambda: ([], [], [], []))
         self._chamber_state = None
         self._node_states: dict[str, tuple[str, str]] = {}
@@ -83,6 +95,8 @@ class Recorder:
 
     def _log_static(self, mission) -> None:
         rr = self.rr
+        for path, names in SERIES.items():
+            self.rec.log(path, rr.SeriesLines(names=list(names)), static=True)
         wps = mission.waypoints
         self.rec.log("world/waypoints", rr.Points2D([(w.x, w.y) for w in wps], radii=[w.tolerance_m for w in wps],
                                                     labels=[w.id for w in wps], colors=WAYPOINT_COLOUR),
@@ -94,10 +108,10 @@ class Recorder:
             self.rec.log("world/boundary", rr.LineStrips2D([list(mission.boundary) + [mission.boundary[0]]]),
                          static=True)
 
-    def _add(self, path: str, t: float, value: float) -> None:
-        times, values = self.series[path]
+    def _add(self, path: str, t: float, values: list[float]) -> None:
+        times, rows = self.series[path]
         times.append(t)
-        values.append(value)
+        rows.extend(values)
 
     def _add_point(self, path: str, t: float, xy, radius: float, colour) -> None:
         times, positions, radii, colours = self.points[path]
@@ -121,24 +135,22 @@ class Recorder:
                 self._set_time(now)
                 self.rec.log(f"fsm/node/{name}/nmt", rr.StateChange(state=states[0]))
                 self.rec.log(f"fsm/node/{name}/cia402", rr.StateChange(state=states[1]))
-            sent = drive.last_sent.get(side)
-            if tick % 2 == 0:  # 10 Hz of speed, 5 Hz of electrics
-                if sent is not None:
-                    self._add(f"drive/rpm/{name}/commanded", now, float(sent[1]))
-                if node.feedback is not None:
-                    self._add(f"drive/rpm/{name}/actual", now, node.feedback.motor_rpm)
-            power = node.power_reading
-            if power is not None and tick % 4 == 0:
-                self._add(f"drive/current/{name}/iq", now, power.iq)
-                self._add(f"drive/current/{name}/id", now, power.id)
-                self._add(f"drive/battery/{name}/current", now, power.battery_current)
-                self._add(f"drive/battery/{name}/voltage", now, power.capacitor_voltage)
-                self._add(f"drive/heatsink/{name}", now, power.heatsink_temperature)
+        if tick % 2 == 0:  # 10 Hz of speed, 5 Hz of electrics
+            rpm = []
+            for side in SIDES:
+                sent, feedback = drive.last_sent.get(side), drive.nodes[side].feedback
+                rpm += [NAN if sent is None else float(sent[1]), NAN if feedback is None else feedback.motor_rpm]
+            self._add("drive/rpm", now, rpm)
+        power = [drive.nodes[side].power_reading for side in SIDES]
+        if tick % 4 == 0 and any(p is not None for p in power):
+            self._add("drive/current", now, [_value(p, f) for p in power for f in ("iq", "id")])
+            self._add("drive/battery_current", now, [_value(p, "battery_current") for p in power])
+            self._add("drive/voltage", now, [_value(p, "capacitor_voltage") for p in power])
+            self._add("drive/heatsink", now, [_value(p, "heatsink_temperature") for p in power])
         pad = executive.pad
         if pad is not None and pad.state.connected and tick % 4 == 0:
-            self._add("drive/pad/linear", now, pad.axis(pad.cfg.linear_axis))
-            self._add("drive/pad/angular", now, pad.axis(pad.cfg.angular_axis))
-            self._add("drive/pad/enable", now, float(pad.cfg.enable_button in pad.state.held))
+            self._add("drive/pad", now, [pad.axis(pad.cfg.linear_axis), pad.axis(pad.cfg.angular_axis),
+                                         float(pad.cfg.enable_button in pad.state.held)])
         ekf = localiser.ekf if localiser is not None else None
         if tick % PATH_DECIMATION == 0:  # the paths drawn at the end: 2 Hz is plenty, and stays small
             if sim is not None:
@@ -194,12 +206,14 @@ class Recorder:
 
     def flush(self, now: float) -> None:
         rr = self.rr
-        for path, (times, values) in self.series.items():
+        for path, (times, rows) in self.series.items():
             if times:
+                width = len(SERIES[path])
                 rr.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))],
-                                columns=rr.Scalars.columns(scalars=np.asarray(values)), recording=self.rec)
+                                columns=rr.Scalars.columns(scalars=np.asarray(rows)).partition([width] * len(times)),
+                                recording=self.rec)
                 times.clear()
-                values.clear()
+                rows.clear()
         for path, (times, positions, radii, colours) in self.points.items():
             if times:
                 rr.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))],
@@ -232,6 +246,10 @@ class Recorder:
         except RuntimeError as exc:
             logger.warning("live viewer: %s (the recording file is complete)", exc)
         self.rec.disconnect()
+
+
+def _value(reading, field: str) -> float:
+    return NAN if reading is None else getattr(reading, field)
 
 
 def _xy(flat: array) -> np.ndarray:
