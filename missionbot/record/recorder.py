@@ -5,8 +5,8 @@ every transition with its cause, motor speed commanded and actual, Iq/Id, batter
 voltage, heatsink temperature, CAN events and pad input.
 
 rerun is imported only here, and this module only when a run records. Time series are buffered
-and sent in columns every few simulated seconds: a log call per value per tick would cost more
-than the simulation itself."""
+and sent in columns (FLUSH_EVERY_S): a log call per value per tick would cost more than the
+simulation itself."""
 from __future__ import annotations
 
 import logging
@@ -32,13 +32,13 @@ TIMELINE = "sim_time"
 FLUSH_EVERY_S = 15.0
 LIVE_FLUSH_EVERY_S = 2.0  # someone is watching
 SIDES = (Side.LEFT, Side.RIGHT)
-SERIES = {  # entity → the names of its series, in the order of each row's values
-    "drive/rpm": ("left commanded", "left actual", "right commanded", "right actual"),  # 10 Hz
-    "drive/current": ("left Iq", "left Id", "right Iq", "right Id"),  # 5 Hz from here on
-    "drive/battery_current": ("left", "right"),
-    "drive/voltage": ("left capacitor", "right capacitor"),
-    "drive/heatsink": ("left", "right"),
-    "drive/pad": ("linear", "angular", "enable"),
+SERIES = {  # entity → its view's title and the names of its series, in the order of each row's values
+    "drive/rpm": ("motor rpm", ("left commanded", "left actual", "right commanded", "right actual")),  # 10 Hz
+    "drive/current": ("Iq, Id (A)", ("left Iq", "left Id", "right Iq", "right Id")),  # 5 Hz from here on
+    "drive/battery_current": ("battery (A)", ("left", "right")),
+    "drive/voltage": ("capacitor (V)", ("left", "right")),
+    "drive/heatsink": ("heatsink (°C)", ("left", "right")),
+    "drive/pad": ("pad", ("linear", "angular", "enable")),
 }
 NAN = float("nan")  # a value not known yet (no feedback before the first TPDO): a gap
 POSE_EVERY_S = 0.5
@@ -54,7 +54,7 @@ def blueprint():
             rrb.Spatial2DView(origin="world", name="field"),
             rrb.Vertical(
                 rrb.StateTimelineView(origin="fsm", name="machines"),
-                rrb.TimeSeriesView(origin="drive", name="drive"),
+                rrb.Tabs(*(rrb.TimeSeriesView(origin=path, name=title) for path, (title, _) in SERIES.items())),
                 rrb.TextLogView(origin="log", name="transitions and events"),
                 row_shares=[1, 2, 1.5],
             ),
@@ -95,7 +95,7 @@ class Recorder:
 
     def _log_static(self, mission) -> None:
         rr = self.rr
-        for path, names in SERIES.items():
+        for path, (_title, names) in SERIES.items():
             self.rec.log(path, rr.SeriesLines(names=list(names)), static=True)
         wps = mission.waypoints
         self.rec.log("world/waypoints", rr.Points2D([(w.x, w.y) for w in wps], radii=[w.tolerance_m for w in wps],
@@ -208,7 +208,7 @@ class Recorder:
         rr = self.rr
         for path, (times, rows) in self.series.items():
             if times:
-                width = len(SERIES[path])
+                width = len(SERIES[path][1])
                 rr.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))],
                                 columns=rr.Scalars.columns(scalars=np.asarray(rows)).partition([width] * len(times)),
                                 recording=self.rec)
