@@ -133,30 +133,40 @@ def import_floor() -> dict:
     return figures
 
 
-def hour_run() -> dict:
-    """A one-hour simulated mission with recording, in its own process; its memory sampled."""
+def _sampled_hour(record: bool) -> tuple[dict, list[tuple[float, float]]]:
+    """A one-hour simulated mission in its own process: its summary and its memory each second."""
     with tempfile.TemporaryDirectory() as tmp:
         mission = Path(tmp) / "hour.yaml"
         mission.write_text(hour_mission_text())
         summary = Path(tmp) / "s.json"
         proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "run", str(mission), "--db",
-                                 f"{tmp}/j.db", "--summary", str(summary), "--max-sim-s", "7200"],
+                                 f"{tmp}/j.db", "--summary", str(summary), "--max-sim-s", "7200"]
+                                + ([] if record else ["--no-record"]),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        samples, anon = [], []
+        samples = []
         while proc.poll() is None:
             memory = _memory_mb(proc.pid)
             if memory is not None:
-                samples.append(memory[0])
-                anon.append(memory[1])
+                samples.append(memory)
             time.sleep(1.0)
         data = json.loads(summary.read_text())
-        rrd_mb = Path(data["recording"]).stat().st_size / 1e6
-    hours = data["sim_time_s"] / 3600.0
-    third = max(1, len(samples) // 3)
-    return {"rss_mb_1h": max(samples) if samples else math.nan, "rss_mb_first_third": max(samples[:third]),
-            "rss_mb_last_third": max(samples[-third:]), "rss_anon_mb_1h": max(anon) if anon else math.nan,
-            "rrd_mb_per_h": rrd_mb / hours,
+        if record:
+            data["rrd_mb"] = Path(data["recording"]).stat().st_size / 1e6
+    return data, samples
+
+
+def hour_run() -> dict:
+    """The one-hour mission with recording (the figures) and without (what the recorder costs)."""
+    data, samples = _sampled_hour(record=True)
+    rss = [s[0] for s in samples] or [math.nan]
+    third = max(1, len(rss) // 3)
+    plain, plain_samples = _sampled_hour(record=False)
+    return {"rss_mb_1h": max(rss), "rss_mb_first_third": max(rss[:third]), "rss_mb_last_third": max(rss[-third:]),
+            "rss_anon_mb_1h": max((s[1] for s in samples), default=math.nan),
+            "rss_mb_1h_norecord": max((s[0] for s in plain_samples), default=math.nan),
+            "rrd_mb_per_h": data["rrd_mb"] / (data["sim_time_s"] / 3600.0),
             "hour_sim_s": data["sim_time_s"], "hour_outcome": data["outcome"],
+            "hour_outcome_norecord": plain["outcome"],
             "hour_speedup_record": data["sim_time_s"] / data["wall_time_s"]}
 
 
