@@ -38,14 +38,15 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", default=None, help="write the run summary JSON here")
     run.add_argument("--can-log", default=None, help="write CAN traffic (.log candump, .asc, .blf)")
     run.add_argument("--max-sim-s", type=float, default=3600.0)
-    run.add_argument("--pad", dest="pad_script", default=None, help="scripted pad timeline (simulation; default: the scenario's pad)")
+    run.add_argument("--pad", dest="pad_script", default=None,
+                     help="scripted pad timeline (simulation; default: the scenario's pad)")
     run.add_argument("--resume", action="store_true", help="continue this mission where the journal left it")
     run.add_argument("--db", default="runs/missionbot.db", help="the robot's journal (SQLite)")
     run.add_argument("--wait-for-pad", action="store_true", help="start in Idle; the pad's A starts the mission")
     run.add_argument("--no-record", action="store_true", help="write no rerun recording")
     run.add_argument("--record", dest="record_path", default=None, help="the recording's path (default runs/…rrd)")
     run.add_argument("--view", action="store_true",
-                     help="also stream the recording live to the rerun viewer on 127.0.0.1:9876 (started if none is there)")
+                     help="also stream the recording live to the rerun viewer on 127.0.0.1:9876 (started if none)")
 
     validate = sub.add_parser("validate", help="check mission, robot or scenario files")
     validate.add_argument("files", nargs="+")

@@ -6,6 +6,7 @@ import signal
 import socket
 import sqlite3
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -63,6 +64,7 @@ def test_view_streams_to_a_viewer_listening_on_loopback(tmp_path, own_rerun_conf
 def test_view_without_a_viewer_fails_before_anything_moves(tmp_path, monkeypatch, own_rerun_config):
     for name in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
         monkeypatch.delenv(name, raising=False)  # the viewer rerun would start cannot open a window
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the viewer's messages go
     port = _free_port()
     db = tmp_path / "j.db"
     start = time.monotonic()
@@ -75,3 +77,4 @@ def test_view_without_a_viewer_fails_before_anything_moves(tmp_path, monkeypatch
         assert journal.execute("SELECT outcome FROM runs").fetchall() == [("not started",)]
         assert journal.execute("SELECT COUNT(*) FROM measurements").fetchone() == (0,)
     assert not viewer.listening(port)
+    assert (tmp_path / f"missionbot-rerun-viewer-{port}.log").read_text().strip()  # why it did not start

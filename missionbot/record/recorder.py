@@ -240,11 +240,13 @@ class Recorder:
                 labels=[f"{wp.id}: {r['park_error_est_m'] * 100:.1f} cm, {r['park_error_est_deg']:.1f}°"
                         if r["park_error_est_m"] is not None else wp.id for wp, r in parked]))
         self.rec.log("log/summary", rr.TextLog(f"outcome {summary['outcome']} after {now:.1f} s", level="INFO"))
-        try:
-            # bounded when live: a viewer closed during the run must not hold the run's end
-            self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S if self.live else 1e38)
-        except RuntimeError as exc:
-            logger.warning("live viewer: %s (the recording file is complete)", exc)
+        if not self.live:
+            self.rec.flush()
+        else:
+            try:  # bounded: a viewer closed during the run must not hold the run's end
+                self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S)
+            except RuntimeError as exc:
+                logger.warning("live viewer: %s (the recording file is complete)", exc)
         self.rec.disconnect()
 
 

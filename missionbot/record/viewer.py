@@ -83,24 +83,24 @@ def ensure_viewer(port: int = VIEWER_PORT) -> None:
         return
     viewer = executable()
     analytics_off(viewer)
-    with tempfile.TemporaryFile("w+") as errors:
+    log = Path(tempfile.gettempdir()) / f"missionbot-rerun-viewer-{port}.log"  # the viewer's own messages
+    with log.open("w") as errors:
         process = subprocess.Popen([viewer, "--bind", VIEWER_HOST, "--port", str(port), "--expect-data-soon"],
                                    stdout=subprocess.DEVNULL, stderr=errors, start_new_session=True)
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while time.monotonic() < deadline and process.poll() is None:
-            # the viewer listens before it opens its window: only one that is still up a moment
-            # later (it found a display) will take the stream
-            if listening(port) and _still_running(process, STAY_UP_S):
-                logger.info("started the rerun viewer on %s:%d", VIEWER_HOST, port)
-                return
-            time.sleep(0.1)
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGTERM)  # `rerun` is a launcher: its viewer is a child
-            reason = f"it did not listen within {START_TIMEOUT_S:.0f} s"
-        else:
-            errors.seek(0)
-            lines = [line.strip() for line in errors.read().splitlines() if line.strip()]
-            reason = lines[-1] if lines else f"it exited with status {process.returncode}"
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while time.monotonic() < deadline and process.poll() is None:
+        # the viewer listens before it opens its window: only one that is still up a moment
+        # later (it found a display) will take the stream
+        if listening(port) and _still_running(process, STAY_UP_S):
+            logger.info("started the rerun viewer on %s:%d (its messages: %s)", VIEWER_HOST, port, log)
+            return
+        time.sleep(0.1)
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGTERM)  # `rerun` is a launcher: its viewer is a child
+        reason = f"it did not listen within {START_TIMEOUT_S:.0f} s"
+    else:
+        lines = [line.strip() for line in log.read_text(errors="replace").splitlines() if line.strip()]
+        reason = lines[-1] if lines else f"it exited with status {process.returncode}"
     raise ViewerUnavailable(
         f"--view: no rerun viewer on {VIEWER_HOST}:{port} and none could be started here ({reason}); "
         f"start `rerun --bind {VIEWER_HOST} --port {port}` where it can open a window, or run without --view")
