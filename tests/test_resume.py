@@ -13,7 +13,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _measurements(db):
     with sqlite3.connect(db) as conn:
-        return conn.execute("SELECT waypoint_id, status, measured_s FROM measurements ORDER BY id").fetchall()
+        try:
+            return conn.execute("SELECT waypoint_id, status, measured_s FROM measurements ORDER BY id").fetchall()
+        except sqlite3.OperationalError:  # the run has created the file but not yet its tables
+            return []
 
 
 def test_kill_9_mid_measurement_then_resume(tmp_path):
