@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -96,6 +97,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         session.runtime.add("faults", 100.0, injector.tick)
 
     def control(now: float) -> None:
+        nonlocal reported
         if injector is not None and injector.master_silent:
             return  # the PC has hung: no heartbeat, no commands
         ekf = localiser.ekf
@@ -107,9 +109,28 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         drive.tick(now)
         if recorder is not None:
             recorder.observe(now, session, executive)
+            if (runner.index, runner.state, len(executive.faults)) != reported:  # a phase changed, a fault
+                reported = (runner.index, runner.state, len(executive.faults))
+                _write_summary(recorder, summary_of(RUNNING))
         if opts.observer is not None:
             opts.observer(now, session, executive)
 
+    def summary_of(outcome: str) -> dict:
+        return {
+            "mission": mission.name, "seed": opts.seed, "outcome": outcome,
+            "sim_time_s": round(session.clock.now(), 3), "wall_time_s": round(time.monotonic() - wall_start, 3),
+            "estimator": estimator_summary(session),
+            "waypoints": [r.as_json() for r in runner.results],
+            "faults": [f.as_json() for f in executive.faults],
+            "can": session.link.counters.as_json(),
+            "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
+                        "imu": dict(localiser.imu.counts) if localiser.imu else None},
+            "run_id": run_id, "resumed": progress is not None, "mission_state": runner.state,
+            "transitions": [{"t_s": round(t.t, 3), "machine": t.machine, "from": t.source, "to": t.dest,
+                             "cause": t.cause} for t in executive.transitions],
+        } | ({"recording": str(recorder.path)} if recorder is not None else {})
+
+    reported = None  # (waypoint, phase, faults) of the summary last written beside the recording
     wall_start = time.monotonic()
     outcome, error = "failed", None
     try:
@@ -126,27 +147,25 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         session.close()
         journal.end_run(run_id, outcome)
         journal.close()
-    summary = {
-        "mission": mission.name, "seed": opts.seed, "outcome": outcome,
-        "sim_time_s": round(session.clock.now(), 3), "wall_time_s": round(time.monotonic() - wall_start, 3),
-        "estimator": estimator_summary(session),
-        "waypoints": [r.as_json() for r in runner.results],
-        "faults": [f.as_json() for f in executive.faults],
-        "can": session.link.counters.as_json(),
-        "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
-                    "imu": dict(localiser.imu.counts) if localiser.imu else None},
-        "run_id": run_id, "resumed": progress is not None, "mission_state": runner.state,
-        "transitions": [{"t_s": round(t.t, 3), "machine": t.machine, "from": t.source, "to": t.dest, "cause": t.cause}
-                        for t in executive.transitions],
-    }
+    summary = summary_of(outcome)
     if error:
         summary["error"] = error
     if recorder is not None:
         recorder.finish(session.clock.now(), summary, mission)
-        summary["recording"] = str(recorder.path)
-        # the summary beside the recording, for `missionbot report`
-        recorder.path.with_suffix(".json").write_text(json.dumps(summary, indent=2) + "\n")
+        _write_summary(recorder, summary)
     return summary
+
+
+RUNNING = "running"  # the outcome in the summary a run keeps beside its recording until it ends
+
+
+def _write_summary(recorder, summary: dict) -> None:
+    """The summary beside the recording, for `missionbot report`; replaced whole, so that a run
+    killed at any moment leaves the last one readable."""
+    path = recorder.path.with_suffix(".json")
+    partial = path.with_suffix(".json.part")
+    partial.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(partial, path)
 
 
 def _open_recorder(mission: Mission, opts: RunOptions, run_id: int):

@@ -40,6 +40,14 @@ def test_kill_9_mid_measurement_then_resume(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert _measurements(db)[-1][1] == "started"  # the crash left it open
+    # the killed run's report: what it had done when it was last heard of
+    killed = json.loads((tmp_path / "short-1.json").read_text())
+    assert killed["outcome"] == "running" and killed["waypoints"][0]["arrived"]
+    report = subprocess.run([sys.executable, "-m", "missionbot.cli", "report", str(tmp_path / "short-1.rrd")],
+                            env=env, capture_output=True, text=True, timeout=60)
+    assert report.returncode == 0, report.stderr
+    assert "did not end" in report.stdout and "plot-a" in report.stdout
+    assert (tmp_path / "short-1.png").stat().st_size > 10_000
     summary = tmp_path / "resumed.json"
     resumed = subprocess.run(cmd[:-3] + ["--db", str(db), "--resume", "--summary", str(summary)], env=env,
                              capture_output=True, text=True, timeout=120)

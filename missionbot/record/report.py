@@ -18,8 +18,9 @@ def locate(run: str) -> tuple[Path, Path | None]:
 
 
 def table(summary: dict) -> str:
-    lines = [f"mission {summary['mission']} — {summary['outcome']} in {summary['sim_time_s']:.1f} s "
-             f"(seed {summary['seed']}, run {summary.get('run_id')})",
+    ended = (f"{summary['outcome']} in {summary['sim_time_s']:.1f} s" if summary["outcome"] != "running" else
+             f"did not end: last heard of at {summary['sim_time_s']:.1f} s (killed, crashed or still running)")
+    lines = [f"mission {summary['mission']} — {ended} (seed {summary['seed']}, run {summary.get('run_id')})",
              f"{'waypoint':12s} {'arrived':8s} {'measured':9s} {'time s':>8s} {'est cm':>7s} {'est °':>6s} "
              f"{'true cm':>8s} {'true °':>7s} {'tries':>5s}"]
 
