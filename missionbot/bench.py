@@ -23,7 +23,9 @@ logger = logging.getLogger(__name__)
 DEMO = PACKAGE_ROOT / "missions" / "demo.yaml"
 
 
-def sim_speedup(record: bool, repeats: int = 2) -> float:
+def sim_speedup(record: bool, repeats: int = 5) -> float:
+    """Simulated seconds per wall second of the demo mission, the best of ``repeats`` (what else
+    the machine does can only slow a run down)."""
     from .mission import load_mission
     from .run import RunOptions, run_mission
 
