@@ -141,8 +141,8 @@ class Recorder:
                 sent, feedback = drive.last_sent.get(side), drive.nodes[side].feedback
                 rpm += [NAN if sent is None else float(sent[1]), NAN if feedback is None else feedback.motor_rpm]
             self._add("drive/rpm", now, rpm)
-        power = [drive.nodes[side].power_reading for side in SIDES]
-        if tick % 4 == 0 and any(p is not None for p in power):
+        power = [drive.nodes[side].power_reading for side in SIDES] if tick % 4 == 0 else [None, None]
+        if any(p is not None for p in power):
             self._add("drive/current", now, [_value(p, f) for p in power for f in ("iq", "id")])
             self._add("drive/battery_current", now, [_value(p, "battery_current") for p in power])
             self._add("drive/voltage", now, [_value(p, "capacitor_voltage") for p in power])
