@@ -34,6 +34,16 @@ CHI2_1DOF = 10.83  # 99.9 %
 CHI2_2DOF = 13.82
 
 
+def _offset_basis(yaw: float) -> tuple[float, float, float, float, float]:
+    """The compass offset's Fourier basis at a heading: (1, cos ψ, sin ψ, cos 2ψ, sin 2ψ)."""
+    return 1.0, math.cos(yaw), math.sin(yaw), math.cos(2.0 * yaw), math.sin(2.0 * yaw)
+
+
+def _offset(coefficients, basis) -> float:
+    c0, a1, b1, a2, b2 = coefficients
+    _, c1, s1, c2, s2 = basis
+    return c0 + a1 * c1 + b1 * s1 + a2 * c2 + b2 * s2
+
 
 @dataclass(frozen=True)
 class EstimatorConfig:
@@ -116,9 +126,7 @@ class PoseEstimator:
         return float(self.kf.x[IV, 0]), float(self.kf.x[IW, 0])
 
     def compass_offset(self, yaw: float) -> float:
-        c = self.kf.x[IC0:IB2 + 1, 0]
-        return float(c[0] + c[1] * math.cos(yaw) + c[2] * math.sin(yaw) + c[3] * math.cos(2 * yaw)
-                     + c[4] * math.sin(2 * yaw))
+        return _offset(self.kf.x[IC0:IB2 + 1, 0].tolist(), _offset_basis(yaw))
 
     # -- initialisation ----------------------------------------------------------------------
     def initialise_at(self, pose: Pose, t: float, sigma_xy: float, sigma_yaw: float,
@@ -224,11 +232,13 @@ class PoseEstimator:
                 n += 1
             else:
                 H[n] = 0.0
-            yaw, c0, a1, b1, a2, b2 = x[IYAW], *x[IC0:IB2 + 1]
-            c1, s1, c2, s2 = math.cos(yaw), math.sin(yaw), math.cos(2 * yaw), math.sin(2 * yaw)
-            H[n, IYAW] = 1.0 - a1 * s1 + b1 * c1 - 2 * a2 * s2 + 2 * b2 * c2
-            H[n, IC0:IB2 + 1] = (1.0, c1, s1, c2, s2)
-            compass = yaw + c0 + a1 * c1 + b1 * s1 + a2 * c2 + b2 * s2
+            yaw, coefficients = x[IYAW], x[IC0:IB2 + 1]
+            _c0, a1, b1, a2, b2 = coefficients
+            basis = _offset_basis(yaw)
+            _, c1, s1, c2, s2 = basis
+            H[n, IYAW] = 1.0 - a1 * s1 + b1 * c1 - 2 * a2 * s2 + 2 * b2 * c2  # d(compass)/dψ
+            H[n, IC0:IB2 + 1] = basis
+            compass = yaw + _offset(coefficients, basis)
             if self._gated(H[n], wrap(reading.yaw - compass), self.cfg.compass_sigma ** 2, P):
                 z.append(reading.yaw)
                 hx.append(compass)
