@@ -78,3 +78,25 @@ def test_view_without_a_viewer_fails_before_anything_moves(tmp_path, monkeypatch
         assert journal.execute("SELECT COUNT(*) FROM measurements").fetchone() == (0,)
     assert not viewer.listening(port)
     assert (tmp_path / f"missionbot-rerun-viewer-{port}.log").read_text().strip()  # why it did not start
+
+
+def _analytics_settings() -> object:
+    import json
+    return json.loads(subprocess.run(["rerun", "analytics", "config"], capture_output=True, text=True,
+                                     timeout=10).stdout)
+
+
+@needs_viewer
+def test_analytics_are_turned_off_in_the_users_rerun_settings(monkeypatch, own_rerun_config):
+    monkeypatch.delenv("CI", raising=False)
+    assert _analytics_settings()["analytics_enabled"] is True  # rerun's default for a new user
+    viewer.analytics_off(viewer.executable())
+    assert _analytics_settings()["analytics_enabled"] is False
+
+
+@needs_viewer
+def test_analytics_opt_out_accepts_rerun_reporting_no_settings_under_ci(monkeypatch, own_rerun_config, caplog):
+    monkeypatch.setenv("CI", "true")  # rerun sends nothing then and prints `null` for its settings
+    assert _analytics_settings() is None
+    viewer.analytics_off(viewer.executable())
+    assert not [r for r in caplog.records if "analytics" in r.getMessage()]

@@ -50,7 +50,9 @@ def analytics_off(viewer: str) -> None:
     `rerun analytics disable`, a setting in the user's rerun configuration."""
     try:
         config = subprocess.run([viewer, "analytics", "config"], capture_output=True, text=True, timeout=10)
-        if not json.loads(config.stdout).get("analytics_enabled", True):
+        settings = json.loads(config.stdout)
+        # rerun reports no settings (`null`) where it never sends analytics, e.g. with CI set
+        if not isinstance(settings, dict) or not settings.get("analytics_enabled", True):
             return
         subprocess.run([viewer, "analytics", "disable"], capture_output=True, timeout=10, check=True)
     except (OSError, subprocess.SubprocessError, ValueError) as exc:
