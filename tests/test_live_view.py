@@ -1,5 +1,6 @@
 """`missionbot run --view`: streams to a viewer on 127.0.0.1, and without one fails before
 anything moves instead of hanging at the end of the run."""
+import json
 import os
 import shutil
 import signal
@@ -81,7 +82,6 @@ def test_view_without_a_viewer_fails_before_anything_moves(tmp_path, monkeypatch
 
 
 def _analytics_settings() -> object:
-    import json
     return json.loads(subprocess.run(["rerun", "analytics", "config"], capture_output=True, text=True,
                                      timeout=10).stdout)
 
