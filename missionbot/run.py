@@ -54,7 +54,6 @@ class RunOptions:
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
 
 
-
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
     session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
@@ -109,8 +108,9 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         drive.tick(now)
         if recorder is not None:
             recorder.observe(now, session, executive)
-            if (runner.index, runner.state, len(executive.faults)) != reported:  # a phase changed, a fault
-                reported = (runner.index, runner.state, len(executive.faults))
+            progress_now = (runner.index, runner.state, len(executive.faults))
+            if progress_now != reported:  # a phase changed, a fault
+                reported = progress_now
                 _write_summary(recorder, summary_of(RUNNING))
         if opts.observer is not None:
             opts.observer(now, session, executive)

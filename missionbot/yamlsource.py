@@ -108,6 +108,11 @@ def _kind(data: Any) -> str:
     return type(data).__name__
 
 
+def _wrong_kind(file: str | Path, data: Any, line: int, where: str, wanted: str) -> ConfigError:
+    """``where`` is not the kind of value it must be; at the value's own line where it has one."""
+    return ConfigError(file, getattr(data, "line", line) or 1, where, f"must be {wanted}, not {_kind(data)}")
+
+
 def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0) -> Any:
     """Build ``cls`` (a dataclass, a scalar, an enum, a list or dict of them) from YAML data."""
     origin = typing.get_origin(cls)
@@ -124,14 +129,14 @@ def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0)
         return data
     if origin is list:
         if not isinstance(data, list):
-            raise ConfigError(file, getattr(data, "line", line) or 1, where, f"must be a list, not {_kind(data)}")
+            raise _wrong_kind(file, data, line, where, "a list")
         return [
             bind(args[0], item, file, f"{field}[{i}]", data.line_of(i) if isinstance(data, LocatedList) else line)
             for i, item in enumerate(data)
         ]
     if origin is dict:
         if not isinstance(data, dict):
-            raise ConfigError(file, getattr(data, "line", line) or 1, where, f"must be a mapping, not {_kind(data)}")
+            raise _wrong_kind(file, data, line, where, "a mapping")
         return {
             k: bind(args[1], v, file, f"{field}.{k}" if field else k,
                     data.line_of(k) if isinstance(data, LocatedDict) else line)
@@ -169,7 +174,7 @@ def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0)
 def _bind_dataclass(cls: type, data: Any, file: str | Path, field: str, line: int) -> Any:
     where = field or "(top)"
     if not isinstance(data, dict):
-        raise ConfigError(file, getattr(data, "line", line) or 1, where, f"must be a mapping, not {_kind(data)}")
+        raise _wrong_kind(file, data, line, where, "a mapping")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     line_of = data.line_of if isinstance(data, LocatedDict) else (lambda _k: line)

@@ -30,7 +30,6 @@ class Output:
     phase: str = ""
 
 
-
 def along_and_across(pose: Pose, goal: Pose) -> tuple[float, float]:
     """The robot's position in the goal's frame: along the goal heading (negative before the
     finish line through the goal) and across it (left positive)."""

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from ..messages import DriveCommand, Pose, wrap_angle as wrap
 
 
-
 @dataclass(frozen=True)
 class GracefulGains:
     k1: float = 1.0

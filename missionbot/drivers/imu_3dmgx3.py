@@ -49,7 +49,6 @@ def continuous_command(reply_command: int) -> bytes:
     return bytes([CMD_CONTINUOUS, 0xC1, 0x29, reply_command])
 
 
-
 @dataclass(frozen=True)
 class ImuMounting:
     yaw_offset_rad: float = 0.0  # device x axis relative to the robot's forward axis, ENU sense
