@@ -1,0 +1,121 @@
+"""One flux measurement: its series checked, every model fitted, the flux selected, one flat record."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fits import linear_fit, robust_fit
+from .hmr import hmr_fit
+from .select import HMR, LINEAR, ROBUST, select_kappa_max
+
+logger = logging.getLogger(__name__)
+
+METHODS = {"auto": None, "linear": LINEAR, "robust": ROBUST, "hmr": HMR}
+
+
+class SeriesError(ValueError):
+    """A series that cannot be computed; the message is the reason."""
+
+
+@dataclass(frozen=True)
+class Series:
+    id: str
+    t: np.ndarray  # closure time (h by gasfluxes' convention)
+    c: np.ndarray  # concentration
+    volume: float
+    area: float
+    flags: tuple[str, ...] = ()
+
+
+def check_series(series_id: str, t, c, volume, area, flags=()) -> Series:
+    """The checks a data set needs before fitting; ``volume``/``area`` a value or one per point."""
+    try:
+        t = np.asarray(t, dtype=float)
+        c = np.asarray(c, dtype=float)
+        volumes = np.atleast_1d(np.asarray(volume, dtype=float))
+        areas = np.atleast_1d(np.asarray(area, dtype=float))
+    except (TypeError, ValueError):
+        raise SeriesError("non-numeric values") from None
+    if len(t) != len(c):
+        raise SeriesError("time and concentration differ in length")
+    if len(t) < 3:
+        raise SeriesError(f"{len(t)} points: at least 3 are needed")
+    for name, values in (("time", t), ("C", c), ("V", volumes), ("A", areas)):
+        if not np.all(np.isfinite(values)):
+            raise SeriesError(f"{name}: missing or non-finite values")
+    if np.any(t < 0):
+        raise SeriesError("negative times")
+    if len(np.unique(t)) != len(t):
+        raise SeriesError("duplicated times")
+    if np.any(np.diff(t) < 0):
+        raise SeriesError("times not increasing (IDs or times mixed up?)")
+    for name, values in (("V", volumes), ("A", areas)):
+        if np.ptp(values) != 0:
+            raise SeriesError(f"{name} not constant within the series")
+        if values[0] <= 0:
+            raise SeriesError(f"{name} must be positive")
+    return Series(series_id, t, c, float(volumes[0]), float(areas[0]), tuple(flags))
+
+
+@dataclass(frozen=True)
+class FluxRecord:
+    """Every model's result and the selected flux, flat (the `missionbot flux --json` line)."""
+
+    id: str
+    n: int
+    linear_f0: float | None
+    linear_f0_se: float | None
+    linear_f0_p: float | None
+    linear_r: float | None
+    linear_aic: float | None
+    robust_f0: float | None
+    robust_f0_se: float | None
+    hmr_f0: float | None
+    hmr_f0_se: float | None
+    hmr_kappa: float | None
+    hmr_phi: float | None
+    hmr_aic: float | None
+    kappa_max: float | None
+    f_detect: float
+    t_meas: float
+    flux: float | None
+    flux_se: float | None
+    method: str | None
+    flags: list[str] = field(default_factory=list)
+    diagnostics: dict = field(default_factory=dict)
+
+    def as_json(self) -> dict:
+        out = {}
+        for key, value in vars(self).items():
+            if isinstance(value, float):
+                value = value if math.isfinite(value) else None
+            out[key] = value
+        return out
+
+
+def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method: str = "auto") -> FluxRecord:
+    """All three models, then kappa.max (``method="auto"``) or the one asked for. ``t_meas``
+    defaults to the series' own span (first to last sample), as gasfluxes suggests."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}")
+    t, c, v, a = series.t, series.c, series.volume, series.area
+    t_meas = float(np.ptp(t)) if t_meas is None else t_meas
+    lin, rob, hmr = linear_fit(t, c, v, a), robust_fit(t, c, v, a), hmr_fit(t, c, v, a)
+    chosen = select_kappa_max(lin, rob, hmr, f_detect, t_meas)
+    flux, flux_se, name = chosen.flux, chosen.flux_se, chosen.method
+    if METHODS[method] is not None:
+        fit = {LINEAR: lin, ROBUST: rob, HMR: hmr}[METHODS[method]]
+        flux, flux_se, name = (fit.f0, fit.f0_se, METHODS[method]) if fit.ok else (None, None, None)
+    flags = list(series.flags)
+    if len(t) < 4:
+        flags.append("too_few_points")
+    if flux is not None and abs(flux) < f_detect:
+        flags.append("below_detection")
+    diagnostics = {k: d for k, d in (("linear", lin.diagnostics), ("robust", rob.diagnostics),
+                                     ("hmr", hmr.diagnostics)) if d}
+    return FluxRecord(series.id, len(t), lin.f0, lin.f0_se, lin.f0_p, lin.r, lin.aic, rob.f0, rob.f0_se,
+                      hmr.f0, hmr.f0_se, hmr.kappa, hmr.phi, hmr.aic, chosen.kappa_max, f_detect, t_meas,
+                      flux, flux_se, name, flags, diagnostics)
