@@ -4,11 +4,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import signal
 import sys
 from pathlib import Path
 
-from . import cli_can, cli_sensors
+from . import cli_can, cli_flux, cli_sensors
 from .config import load_robot
 from .drivers.can_spec import CanSpecError
 from .yamlsource import ConfigError
@@ -32,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--can", dest="can_spec", default=None, help="python-can spec, e.g. slcan:/dev/pts/3@500000")
     run.add_argument("--gps", dest="gps_device", default=None, help="GPS device or URL (default: the robot's)")
     run.add_argument("--imu", dest="imu_device", default=None, help="IMU device (default: the robot's)")
+    run.add_argument("--gas", dest="gas_device", default=None,
+                     help="gas analyzer device or URL, or none (default: the robot's)")
     run.add_argument("--seed", type=int, default=1)
     run.add_argument("--realtime", action="store_true", help="run the simulation on the wall clock")
     run.add_argument("--scenario", default=None)
@@ -77,6 +80,7 @@ def _parser() -> argparse.ArgumentParser:
 
     cli_can.add_parser(sub)
     cli_sensors.add_parsers(sub)
+    cli_flux.add_parser(sub)
     return parser
 
 
@@ -92,6 +96,7 @@ def _cmd_run(args) -> int:
     pad_path = args.pad_script or (scenario.pad if scenario else None)  # --pad, else the scenario's own
     pad_script = load_pad_script(pad_path, robot.pad) if pad_path else None
     opts = RunOptions(can_spec=args.can_spec, gps_device=args.gps_device, imu_device=args.imu_device,
+                      gas_device=args.gas_device,
                       seed=args.seed, realtime=args.realtime, scenario=scenario, pad_script=pad_script,
                       can_log=args.can_log, max_sim_s=args.max_sim_s, db=args.db, resume=args.resume,
                       wait_for_pad=args.wait_for_pad, record=not args.no_record, record_path=args.record_path,
@@ -266,6 +271,10 @@ def main(argv: list[str] | None = None) -> int:
             return cli_sensors.gps_watch(args)
         if args.command == "imu":
             return cli_sensors.imu_watch(args)
+        if args.command == "gas":
+            return cli_sensors.gas_watch(args)
+        if args.command == "flux":
+            return cli_flux.run(args)
         if args.command == "can":
             return cli_can.run(args, load_robot(args.robot))
     except ConfigError as exc:
@@ -276,6 +285,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return EXIT_RUN_FAILED
+    except BrokenPipeError:  # `… | head`: the reader has gone
+        sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
     return EXIT_BAD_INPUT
 
 

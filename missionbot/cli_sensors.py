@@ -1,4 +1,4 @@
-"""`missionbot gps watch` / `missionbot imu watch`: decode a live device or a recorded byte stream."""
+"""`missionbot gps watch` / `imu watch` / `gas watch`: decode a live device or a recorded byte stream."""
 from __future__ import annotations
 
 import json
@@ -8,6 +8,7 @@ from pathlib import Path
 
 from .drivers.gps_nmea import GpsReceiver, open_port
 from .drivers.imu_3dmgx3 import Imu3dmGx3
+from .drivers.licor import LicorParser
 from .estimation.geodesy import LocalFrame
 from .messages import GpsFix, GpsVelocity
 
@@ -15,7 +16,8 @@ CHUNK = 4096
 
 
 def add_parsers(sub) -> None:
-    for name, what in (("gps", "NMEA GPS receiver"), ("imu", "3DM-GX3-25 IMU")):
+    for name, what in (("gps", "NMEA GPS receiver"), ("imu", "3DM-GX3-25 IMU"),
+                       ("gas", "LI-COR trace gas analyzer (LI-7820, LI-7810)")):
         p = sub.add_parser(name, help=f"commission the {what}")
         cmds = p.add_subparsers(dest=f"{name}_command", required=True)
         watch = cmds.add_parser("watch", help="print each decoded reading and the counts of rejected input")
@@ -78,6 +80,24 @@ def gps_watch(args) -> int:
     return _summary(receiver.counts, args.json)
 
 
+def gas_watch(args) -> int:
+    parser = LicorParser(model="LI-7820")
+    source_is_file = Path(args.source).is_file()
+
+    def emit(readings) -> None:
+        for r in readings:
+            record = {"time": round(r.time, 3), "diag": r.diag, "ok": r.ok,
+                      **{k: (v if math.isfinite(v) else None) for k, v in r.values.items()}}
+            gases = "  ".join(f"{k}={v:.3f}" for k, v in r.values.items())
+            _emit(record, args.json, f"{r.time:.3f} diag={r.diag:3d} {'ok ' if r.ok else 'BAD'} {gases}")
+
+    for data, now in _chunks(args.source, args.seconds):
+        emit(parser.feed(data, now))
+    if source_is_file:
+        emit(parser.flush(0.0))
+    return _summary(parser.counts, args.json, ignore=("header",))
+
+
 def imu_watch(args) -> int:
     imu = Imu3dmGx3(None)
     for data, now in _chunks(args.source, args.seconds, on_open=lambda port: _start(imu, port)):
@@ -99,8 +119,8 @@ def _start(imu: Imu3dmGx3, port) -> None:
     imu.start()
 
 
-def _summary(counts, as_json: bool) -> int:
+def _summary(counts, as_json: bool, ignore=()) -> int:
     summary = {"accepted": counts.get("accepted", 0)}
-    summary.update({k: v for k, v in sorted(counts.items()) if k != "accepted"})
+    summary.update({k: v for k, v in sorted(counts.items()) if k != "accepted" and k not in ignore})
     _emit({"summary": summary}, as_json, "summary: " + ", ".join(f"{k} {v}" for k, v in summary.items()))
     return 0

@@ -97,8 +97,20 @@ class ChamberConfig:
     output: int  # sub-index of 0x6C11 (1 is the line contactor and is refused)
     travel_s: float = 4.0  # lowering or raising time of the timed model
     timeout_s: float = 10.0
+    volume_m3: float = 0.05  # effective headspace volume
+    area_m2: float = 0.25  # soil area it covers
+    dead_band_s: float = 5.0  # after closure: not used for the flux (mixing, the lowering's pressure pulse)
+    air_temperature_c: float = 15.0  # of the chamber air, for ppb → µg N m⁻³ (the analyzer's CAVITY_T is its cell's)
+    air_pressure_kpa: float = 101.325  # likewise (CAVITY_P is the cell's, ~40 kPa)
 
     def validate(self):
+        for key in ("volume_m3", "area_m2", "air_pressure_kpa"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        if self.dead_band_s < 0:
+            return "dead_band_s", "must not be negative"
+        if not -40.0 <= self.air_temperature_c <= 60.0:
+            return "air_temperature_c", "must be within -40..60 °C"
         if self.output == 1:
             return "output", "output 1 drives the line contactor; use 2 or 3"
         if self.output not in (2, 3):
@@ -170,6 +182,25 @@ class ImuConfig:
 
 
 @dataclass(frozen=True)
+class GasConfig:
+    """The trace gas analyzer in the loop: an LI-COR LI-7820 measuring N2O. (The driver also reads
+    the LI-7810's CH4/CO2 records, for `gas watch`; the mission computes N2O fluxes only.)"""
+
+    device: str = "sim"  # pyserial URL or DEVICE[@BAUD], "sim", or "none" (measure is then a timer)
+    model: Literal["LI-7820"] = "LI-7820"
+    gas: Literal["N2O"] = "N2O"
+    precision_ppb: float = 0.4  # 1σ at 1 s (LI-7820 N2O), for the detection limit
+    timeout_s: float = 3.0  # no healthy record this long during a measurement: the analyzer is silent
+
+    def validate(self):
+        if self.precision_ppb <= 0:
+            return "precision_ppb", "must be positive"
+        if self.timeout_s <= 0:
+            return "timeout_s", "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
 class PadConfig:
     """Xbox 360 pad on evdev, teleop_twist_joy conventions. Codes are evdev's (linux/input-event-codes.h)."""
 
@@ -212,6 +243,7 @@ class RobotConfig:
     gps: GpsConfig = field(default_factory=GpsConfig)
     imu: ImuConfig = field(default_factory=ImuConfig)
     pad: PadConfig = field(default_factory=PadConfig)
+    gas: GasConfig = field(default_factory=GasConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     source: Optional[str] = None  # set by load_robot, not read from the file
 

@@ -170,3 +170,15 @@ class ImuReading:
     pitch_rate: float
     yaw_rate: float
     device_time: float  # s, from the device's timer
+
+
+@dataclass(frozen=True)
+class GasReading:
+    """One trace gas analyzer record (LI-COR LI-7810/LI-7820)."""
+
+    t: float  # loop time the record was taken (instrument time mapped onto the loop clock)
+    time: float  # instrument time, UNIX s (SECONDS + NANOSECONDS·1e-9)
+    diag: int  # 0 = healthy
+    values: dict  # gas columns by the instrument's names (N2O ppb, H2O ppm, CH4 ppb, CO2 ppm); NaN where 'nan'
+    ok: bool  # DIAG 0 and the measured gas finite
+    remark: str = ""

@@ -38,6 +38,7 @@ class RunOptions:
     can_spec: str | None = None
     gps_device: str | None = None
     imu_device: str | None = None
+    gas_device: str | None = None
     seed: int = 1
     realtime: bool = False
     scenario: Scenario | None = None
@@ -58,7 +59,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
     session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
                            scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
-                           imu_device=opts.imu_device)
+                           imu_device=opts.imu_device, gas_device=opts.gas_device,
+                           plots=[(wp.id, wp.x, wp.y) for wp in mission.waypoints])
     journal = Journal(opts.db)
     progress = journal.load_progress(mission.name) if opts.resume else None
     if opts.resume and progress is None:
@@ -69,13 +71,15 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         journal.clear_progress(mission.name)
     run_id = journal.start_run(mission.name, mission.source, robot.name, opts.seed,
                                progress.run_id if progress else None)
-    drive, sim, localiser = session.drive, session.sim, session.localiser
+    drive, sim, localiser, gas = session.drive, session.sim, session.localiser, session.gas
     chamber = robot.chamber
     runner = MissionRunner(
         mission, robot, motion_limits(robot), journal, run_id,
         set_chamber=lambda on: drive.set_output(chamber.node, chamber.output, on),
         chamber_live=lambda: drive.healthy and drive.outputs_available(chamber.node),
-        truth=(lambda: sim.true_pose) if sim is not None else None, progress=progress)
+        truth=(lambda: sim.true_pose) if sim is not None else None, progress=progress,
+        gas_present=gas is not None,
+        gas_truth=(lambda: sim.gas.true_flux) if sim is not None and sim.gas is not None else None)
     pad = _open_pad(robot, opts, session)
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
@@ -100,8 +104,10 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         if injector is not None and injector.master_silent:
             return  # the PC has hung: no heartbeat, no commands
         ekf = localiser.ekf
+        if gas is not None:
+            runner.on_gas(gas.poll(now))
         inputs = ExecutiveInputs(ekf.pose if ekf.initialised else None, localiser.healthy, drive.healthy,
-                                 list(drive.new_faults))
+                                 list(drive.new_faults), gas is None or gas.healthy(now))
         drive.new_faults.clear()
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
@@ -124,7 +130,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
-                        "imu": dict(localiser.imu.counts) if localiser.imu else None},
+                        "imu": dict(localiser.imu.counts) if localiser.imu else None,
+                        "gas": dict(gas.counts) if gas is not None else None},
             "run_id": run_id, "resumed": progress is not None, "mission_state": runner.state,
             "transitions": [{"t_s": round(t.t, 3), "machine": t.machine, "from": t.source, "to": t.dest,
                              "cause": t.cause} for t in executive.transitions],

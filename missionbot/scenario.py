@@ -15,10 +15,10 @@ logger = logging.getLogger(__name__)
 
 FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
                     "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption", "imu_stop", "imu_corruption",
-                    "pad_loss"]
+                    "pad_loss", "gas_dropout", "gas_diag", "gas_restart"]
 GpsModel = Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"]
 NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss"}
-NEEDS_DURATION = {"gps_dropout", "imu_stop"}
+NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag"}
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,28 @@ class WheelsSpec:
     def validate(self):
         if not 0.0 <= self.slip < 0.5:
             return "slip", "must be within 0..0.5"
+        return None
+
+
+@dataclass(frozen=True)
+class GasSpec:
+    """The simulated analyzer and the soil under each plot: true N2O fluxes in µg N2O-N m⁻² h⁻¹
+    by waypoint id (``default_flux`` elsewhere), the HMR curvature κ of the headspace."""
+
+    ambient_ppb: float = 335.0
+    noise_ppb: float = 0.4
+    drift_ppb_per_h: float = 0.0
+    default_flux: float = 20.0
+    kappa_per_h: float = 1.0
+    fluxes: dict[str, float] = field(default_factory=dict)
+
+    def validate(self):
+        if self.ambient_ppb <= 0:
+            return "ambient_ppb", "must be positive"
+        if self.noise_ppb < 0:
+            return "noise_ppb", "must not be negative"
+        if self.kappa_per_h <= 0:
+            return "kappa_per_h", "must be positive (the HMR model needs κ > 0)"
         return None
 
 
@@ -92,6 +114,7 @@ class Scenario:
     gps: GpsSpec = field(default_factory=GpsSpec)
     imu: ImuSpec = field(default_factory=ImuSpec)
     wheels: WheelsSpec = field(default_factory=WheelsSpec)
+    gas: GasSpec = field(default_factory=GasSpec)
     faults: list[FaultSpec] = field(default_factory=list)
     pad: Optional[str] = None  # the pad script an operator plays in it, beside this file
 

@@ -14,6 +14,7 @@ from .drivers.can_link import CanLink
 from .drivers.can_spec import CanSpec, open_bus, parse_can_spec
 from .drivers.canopen_drive import CanopenDrive
 from .drivers.gps_nmea import GpsReceiver, open_port
+from .drivers.licor import GasAnalyzer
 from .drivers.imu_3dmgx3 import CMD_EULER, CMD_EULER_RATES, Imu3dmGx3, ImuMounting
 from .estimation.geodesy import LocalFrame
 from .estimation.localiser import Localiser
@@ -33,6 +34,7 @@ class Session:
     drive: CanopenDrive
     sim: object | None = None  # missionbot.sim.robot.SimRobot when simulating
     localiser: Localiser | None = None
+    gas: GasAnalyzer | None = None  # the trace gas analyzer, where one is configured
     closers: list = field(default_factory=list)
 
     def close(self) -> None:
@@ -47,9 +49,11 @@ class Session:
 def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: bool = False, seed: int = 0,
                  can_log: str | Path | None = None, slip: float = 0.0,
                  keep_stats: bool = False, scenario: Scenario | None = None, frame: LocalFrame | None = None,
-                 sensors: bool = False, gps_device: str | None = None, imu_device: str | None = None) -> Session:
-    """``sensors``: also open the GPS and IMU (simulated where their device is "sim") and the
-    localiser; ``frame``: the mission's local frame (else the simulated field's, or the first fix)."""
+                 sensors: bool = False, gps_device: str | None = None, imu_device: str | None = None,
+                 gas_device: str | None = None, plots: list[tuple[str, float, float]] = ()) -> Session:
+    """``sensors``: also open the GPS, IMU and gas analyzer (simulated where their device is "sim")
+    and the localiser; ``frame``: the mission's local frame (else the simulated field's, or the
+    first fix); ``plots``: (id, x, y) of the mission's waypoints, where a simulated soil has its fluxes."""
     spec = parse_can_spec(can_spec or robot.can.spec)
     scenario = scenario or Scenario()
     slip = slip or scenario.wheels.slip
@@ -75,7 +79,28 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
         session.closers.append(writer.stop)
     if sensors:
         _open_sensors(session, scenario, frame, gps_device or robot.gps.device, imu_device or robot.imu.device)
+        session.gas = _open_gas(session, scenario, gas_device or robot.gas.device, list(plots))
     return session
+
+
+def _open_gas(session: Session, scenario: Scenario, device: str, plots: list) -> GasAnalyzer | None:
+    robot, sim = session.robot, session.sim
+    if device == "none":
+        return None
+    if device == "sim":
+        if sim is None:
+            raise ValueError("a 'sim' gas analyzer needs the simulated robot (--can sim); give --gas DEVICE or none")
+        from .sim.gas import SimGasAnalyzer
+        from .sim.serial_pair import serial_pair
+
+        port, device_end = serial_pair()
+        chamber = robot.chamber
+        sim.gas = SimGasAnalyzer(device_end, scenario.gas, sim.sensor_rng(), plots,
+                                 chamber.volume_m3 / chamber.area_m2, chamber.air_temperature_c + 273.15,
+                                 chamber.air_pressure_kpa * 1e3)
+    else:
+        port = open_port(device)
+    return GasAnalyzer(port, robot.gas.gas, robot.gas.timeout_s, robot.gas.model)
 
 
 def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None, gps_device: str,

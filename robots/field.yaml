@@ -28,6 +28,11 @@ chamber:
   output: 2
   travel_s: 4.0
   timeout_s: 10.0
+  volume_m3: 0.05            # effective headspace
+  area_m2: 0.25              # soil it covers
+  dead_band_s: 5             # after closure, not used for the flux
+  air_temperature_c: 15.0    # of the chamber air (the analyzer's CAVITY_T/P are its cell's)
+  air_pressure_kpa: 101.325
 gps:
   device: sim                # e.g. /dev/ttyUSB0@115200 (Septentrio PolaRx2), socket://127.0.0.1:5017
   allow_missing_checksum: false
@@ -38,6 +43,12 @@ imu:
   mode: euler_rates
   yaw_offset_deg: 0.0
   declination_deg: 0.0
+gas:
+  device: sim                # e.g. /dev/ttyUSB2@9600 or socket://192.168.1.20:7000; none: measure is a timer
+  model: LI-7820
+  gas: N2O
+  precision_ppb: 0.4         # 1σ at 1 s, for the detection limit
+  timeout_s: 3.0             # silent this long during a measurement: hold, and the measure_interrupted rule
 pad:
   device: sim                # e.g. /dev/input/event5 (Xbox 360 pad on evdev)
   dead_zone: 0.12

@@ -71,6 +71,8 @@ class FluxRecord:
     linear_f0_p: float | None
     linear_r: float | None
     linear_aic: float | None
+    linear_c0: float | None
+    robust_c0: float | None
     robust_f0: float | None
     robust_f0_se: float | None
     hmr_f0: float | None
@@ -95,6 +97,17 @@ class FluxRecord:
             out[key] = value
         return out
 
+    def fitted(self, t, volume: float, area: float = 1.0) -> np.ndarray | None:
+        """The selected model's concentration at ``t`` (the series' time unit), None without a flux."""
+        t = np.asarray(t, dtype=float)
+        h = volume / area
+        if self.method == HMR:
+            return self.hmr_phi + self.hmr_f0 * np.exp(-self.hmr_kappa * t) / (-self.hmr_kappa * h)
+        if self.method in (LINEAR, ROBUST):
+            c0 = self.linear_c0 if self.method == LINEAR else self.robust_c0
+            return c0 + self.flux / h * t
+        return None
+
 
 def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method: str = "auto") -> FluxRecord:
     """All three models, then kappa.max (``method="auto"``) or the one asked for. ``t_meas``
@@ -116,6 +129,6 @@ def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method
         flags.append("below_detection")
     diagnostics = {k: d for k, d in (("linear", lin.diagnostics), ("robust", rob.diagnostics),
                                      ("hmr", hmr.diagnostics)) if d}
-    return FluxRecord(series.id, len(t), lin.f0, lin.f0_se, lin.f0_p, lin.r, lin.aic, rob.f0, rob.f0_se,
+    return FluxRecord(series.id, len(t), lin.f0, lin.f0_se, lin.f0_p, lin.r, lin.aic, lin.c0, rob.c0, rob.f0, rob.f0_se,
                       hmr.f0, hmr.f0_se, hmr.kappa, hmr.phi, hmr.aic, chosen.kappa_max, f_detect, t_meas,
                       flux, flux_se, name, flags, diagnostics)

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from ..messages import DriveCommand, Fault, FaultKind, Pose
 from . import mission as m
 from . import modes
-from .mission_runner import MissionRunner, Transition
+from .mission_runner import GAS_SILENT, MissionRunner, Transition
 
 logger = logging.getLogger(__name__)
 
@@ -26,6 +26,7 @@ class ExecutiveInputs:
     localisation_ok: bool
     drive_healthy: bool
     new_faults: list[Fault] = field(default_factory=list)
+    gas_ok: bool = True  # the analyzer gave a healthy record lately (or none is configured)
 
 
 class Executive:
@@ -133,7 +134,7 @@ class Executive:
         if runner.state == m.PAUSED:
             if self.hold_reason is None:
                 return DriveCommand.stop(), False  # paused for the operator
-            if inputs.localisation_ok:  # a localisation hold ends by itself
+            if inputs.localisation_ok and inputs.gas_ok:  # a localisation or analyzer hold ends by itself
                 self._good_since = now if self._good_since is None else self._good_since
                 if now - self._good_since >= LOCALISATION_GOOD_FOR_S:
                     self.hold_reason = None
@@ -143,6 +144,10 @@ class Executive:
             return DriveCommand.stop(), True
         if runner.in_motion_phase and not inputs.localisation_ok:
             self.hold_reason, self._good_since = "localisation unhealthy", None
+            runner.pause(now, self.hold_reason)
+            return DriveCommand.stop(), True
+        if runner.state == m.MEASURE and not inputs.gas_ok:  # the chamber comes up; back when it is heard again
+            self.hold_reason, self._good_since = GAS_SILENT, None
             runner.pause(now, self.hold_reason)
             return DriveCommand.stop(), True
         return runner.tick(now, inputs.pose), True

@@ -8,24 +8,26 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
 from ..behaviors.base import Goal, Status
 from ..behaviors.chamber import ChamberMove, Measurement
+from ..behaviors.measure import UNITS, FluxResult, Sample, compute_flux, sample_of
 from ..behaviors.graceful import MotionLimits
 from ..behaviors.park import PrecisionPark
 from ..config import RobotConfig
 from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
-from ..record.journal import Journal, Progress
+from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
 
 logger = logging.getLogger(__name__)
 
 MOTION = (m.NAVIGATE, m.PARK)
 CHAMBER_MAY_BE_DOWN = (m.LOWER, m.MEASURE, m.RAISE)
+GAS_SILENT = "gas analyzer silent"  # the hold reason while the analyzer gives no healthy record
 
 
 @dataclass
@@ -39,6 +41,8 @@ class WaypointResult:
     park_error_true_m: float | None = None
     park_error_true_deg: float | None = None
     attempts: int = 0
+    flags: list = field(default_factory=list)
+    flux: dict | None = None  # value, se, method, n, units, true (simulation), flags, curve
 
     def as_json(self) -> dict:
         out = dict(vars(self))
@@ -46,6 +50,16 @@ class WaypointResult:
             if isinstance(value, float):
                 out[key] = round(value, 4)
         return out
+
+    def take_flux(self, result: FluxResult, true_flux: float | None) -> None:
+        def rounded(value):
+            return None if value is None else round(value, 4)
+
+        self.flux = {"value": rounded(result.value), "se": rounded(result.se), "method": result.method,
+                     "n": result.n, "units": UNITS, "r": rounded(result.r), "flags": list(result.flags),
+                     "curve": result.curve} | ({"error": result.error} if result.error else {}) | \
+                    ({} if true_flux is None else {"true": round(true_flux, 4)})
+        self.flags = sorted(set(self.flags) | set(result.flags))
 
 
 @dataclass
@@ -65,7 +79,11 @@ class Chamber:
 
 class MissionRunner:
     def __init__(self, mission: Mission, robot: RobotConfig, limits: MotionLimits, journal: Journal, run_id: int,
-                 set_chamber, chamber_live, truth=None, progress: Progress | None = None):
+                 set_chamber, chamber_live, truth=None, progress: Progress | None = None,
+                 gas_present: bool = False, gas_truth=None):
+        """``gas_present``: an analyzer is read (its records come through ``on_gas``); without one
+        a measurement is a timer and its record says so. ``gas_truth()``: the simulated soil's
+        true flux under the chamber."""
         self.mission, self.robot, self.limits = mission, robot, limits
         self.journal, self.run_id = journal, run_id
         self.set_chamber, self.chamber_live, self.truth = set_chamber, chamber_live, truth
@@ -82,6 +100,9 @@ class MissionRunner:
         self._resume_task: int | None = None
         self._pending_start = False
         self.chamber_fault: str | None = None  # taken by the executive as a latching fault
+        self.gas_present, self.gas_truth = gas_present, gas_truth
+        self.closure_t: float | None = None  # the chamber's last confirmed down
+        self.samples: list[Sample] = []
         self.now = 0.0
         if progress is not None:
             self._restore(progress)
@@ -158,7 +179,11 @@ class MissionRunner:
             self.paused_phase = self.state
         if self.state == m.MEASURE and self.measurement_id is not None:
             self.measure_done_s = self.behaviour.done_s
-            self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
+            flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
+            with self.journal.transaction():
+                self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
+                self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags))
+            self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
             self.measurement_id = None
         self.pause_reason = reason
         self._fire("pause", m.PAUSED, reason)
@@ -180,6 +205,7 @@ class MissionRunner:
         if status is Status.SUCCESS:
             self.chamber.state = "down" if move.down else "up"
             self.chamber.move = None
+            self.closure_t = now if move.down else None
         elif status is Status.FAILURE:
             self.chamber.move = None
             self.chamber.state = "unknown"
@@ -218,16 +244,47 @@ class MissionRunner:
             before = self.behaviour.done_s
             if self.behaviour.tick(now) is Status.SUCCESS:
                 if state == m.MEASURE:
-                    self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
-                    self.measurement_id = None
-                    self.measure_done_s = 0.0
-                    self.results[self.index].measured = True
-                self._task_done(now, pose)
+                    self._measurement_done(now, pose)
+                else:
+                    self._task_done(now, pose)
             elif state == m.MEASURE and int(self.behaviour.done_s) != int(before):
                 self.journal.measured_so_far(self.measurement_id, self.behaviour.done_s)  # each second
         elif state == m.NEXT:
             self._next_waypoint(now, pose)
         return DriveCommand.stop()
+
+    def on_gas(self, readings) -> None:
+        """The analyzer's records of this tick: kept (and journaled) while a measurement runs."""
+        if self.state != m.MEASURE or self.measurement_id is None or not readings:
+            return
+        fresh = [sample_of(r, self.robot.gas.gas) for r in readings
+                 if self.closure_t is not None and r.t >= self.closure_t]
+        if fresh:
+            self.samples.extend(fresh)
+            self.journal.add_samples(self.measurement_id, fresh)
+
+    def _measurement_done(self, now: float, pose: Pose | None) -> None:
+        """The flux, then the record's close and the next phase in one transaction: a kill leaves
+        either the measurement open (and the phase Measure) or both done."""
+        result, wp_result = None, self.results[self.index]
+        true_flux = self.gas_truth() if self.gas_truth is not None else None
+        if self.gas_present:
+            result = compute_flux(self.samples, self.closure_t if self.closure_t is not None else now,
+                                  self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}")
+            fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags, true_flux)
+        else:
+            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",), true_flux)
+        with self.journal.transaction():
+            self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
+            self.journal.set_flux(self.measurement_id, fields)
+            self.measurement_id = None
+            self.measure_done_s = 0.0
+            wp_result.measured = True
+            if result is not None:
+                wp_result.take_flux(result, true_flux)
+            else:
+                wp_result.flags = sorted(set(wp_result.flags) | {"no_analyzer"})
+            self._task_done(now, pose)
 
     # -- phases --------------------------------------------------------------------------------
     def _goal(self) -> Goal:
@@ -289,9 +346,11 @@ class MissionRunner:
             self.behaviour.start(now)
             p = pose or Pose(float("nan"), float("nan"), 0.0)
             result = self.results[self.index]
+            self.samples = []
             self.measurement_id = self.journal.open_measurement(
                 self.run_id, self.mission.name, self.waypoint.id, now, task.duration_s,
-                (p.x, p.y, yaw_to_compass_deg(p.yaw)), (result.park_error_est_m, result.park_error_est_deg))
+                (p.x, p.y, yaw_to_compass_deg(p.yaw)), (result.park_error_est_m, result.park_error_est_deg),
+                self.closure_t, self.robot.gas.gas if self.gas_present else None)
         else:
             self.behaviour = Measurement(task.duration_s)
             self.behaviour.start(now)

@@ -25,7 +25,27 @@ CREATE TABLE IF NOT EXISTS measurements (
     waypoint_id TEXT NOT NULL, start_t REAL, end_t REAL, duration_s REAL, measured_s REAL,
     start_utc TEXT, end_utc TEXT, x REAL, y REAL, heading_deg REAL,
     park_error_m REAL, park_error_deg REAL, chamber TEXT, status TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS samples (
+    measurement_id INTEGER NOT NULL, t REAL NOT NULL, instrument_time REAL, diag INTEGER, value REAL,
+    ok INTEGER NOT NULL);
+CREATE INDEX IF NOT EXISTS samples_of ON samples (measurement_id);
 """
+# columns added after the first release: added to an older journal when it is opened
+FLUX_COLUMNS = {"closure_t": "REAL", "gas": "TEXT", "flux": "REAL", "flux_se": "REAL", "flux_method": "TEXT",
+                "flux_n": "INTEGER", "flux_r": "REAL", "flags": "TEXT", "true_flux": "REAL"}
+
+
+@dataclass(frozen=True)
+class FluxFields:
+    """What a measurement record keeps of its flux (µg N2O-N m⁻² h⁻¹ for N2O)."""
+
+    flux: float | None
+    flux_se: float | None
+    method: str | None
+    n: int
+    r: float | None
+    flags: tuple[str, ...] = ()
+    true_flux: float | None = None
 
 
 def utc_now() -> str:
@@ -53,6 +73,10 @@ class Journal:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=FULL")
         self.db.executescript(SCHEMA)
+        have = {row[1] for row in self.db.execute("PRAGMA table_info(measurements)")}
+        for name, kind in FLUX_COLUMNS.items():
+            if name not in have:
+                self.db.execute(f"ALTER TABLE measurements ADD COLUMN {name} {kind}")
 
     def close(self) -> None:
         self.db.close()
@@ -87,13 +111,29 @@ class Journal:
 
     # -- measurements -------------------------------------------------------------------------
     def open_measurement(self, run_id: int, mission: str, waypoint_id: str, t: float, duration_s: float,
-                         pose: tuple[float, float, float], park_error: tuple[float, float]) -> int:
+                         pose: tuple[float, float, float], park_error: tuple[float, float],
+                         closure_t: float | None = None, gas: str | None = None) -> int:
         cur = self.db.execute(
             "INSERT INTO measurements (run_id, mission, waypoint_id, start_t, duration_s, measured_s, start_utc, x, y, "
-            "heading_deg, park_error_m, park_error_deg, chamber, status) "
-            "VALUES (?, ?, ?, ?, ?, 0, ?, ?, ?, ?, ?, ?, 'down', 'started')",
-            (run_id, mission, waypoint_id, t, duration_s, utc_now(), *pose, *park_error))
+            "heading_deg, park_error_m, park_error_deg, chamber, status, closure_t, gas) "
+            "VALUES (?, ?, ?, ?, ?, 0, ?, ?, ?, ?, ?, ?, 'down', 'started', ?, ?)",
+            (run_id, mission, waypoint_id, t, duration_s, utc_now(), *pose, *park_error, closure_t, gas))
         return int(cur.lastrowid)
+
+    def add_samples(self, measurement_id: int, samples) -> None:
+        """Analyzer records of a measurement as they arrive (t, instrument_time, diag, value, ok)."""
+        self.db.executemany("INSERT INTO samples (measurement_id, t, instrument_time, diag, value, ok) "
+                            "VALUES (?, ?, ?, ?, ?, ?)",
+                            [(measurement_id, s.t, s.time, s.diag, s.value, int(s.ok)) for s in samples])
+
+    def samples(self, measurement_id: int) -> list[tuple]:
+        return self.db.execute("SELECT t, instrument_time, diag, value, ok FROM samples WHERE measurement_id = ? "
+                               "ORDER BY t", (measurement_id,)).fetchall()
+
+    def set_flux(self, measurement_id: int, f: FluxFields) -> None:
+        self.db.execute("UPDATE measurements SET flux = ?, flux_se = ?, flux_method = ?, flux_n = ?, flux_r = ?, "
+                        "flags = ?, true_flux = ? WHERE id = ?",
+                        (f.flux, f.flux_se, f.method, f.n, f.r, ",".join(f.flags), f.true_flux, measurement_id))
 
     def open_measurement_of(self, mission: str, waypoint_id: str) -> tuple[int, float] | None:
         """(id, measured_s) of a measurement left 'started' (by a crash)."""

@@ -72,6 +72,12 @@ class FaultInjector:
             self.sim.imu.stopped_until = float("inf") if on else -1.0
         elif fault.kind == "imu_corruption" and self.sim.imu is not None:
             self.sim.imu.corruption_rate = fault.rate if on else 0.0
+        elif fault.kind == "gas_dropout" and self.sim.gas is not None:
+            self.sim.gas.silent_until = float("inf") if on else -1.0
+        elif fault.kind == "gas_diag" and self.sim.gas is not None:
+            self.sim.gas.diag_until = float("inf") if on else -1.0
+        elif fault.kind == "gas_restart" and on and self.sim.gas is not None:
+            self.sim.gas.restart()
         elif fault.kind == "pad_loss" and self.sim.pad is not None:
             self.sim.pad.force_lost(on)
         logger.info("fault %s %s", fault.kind, "on" if on else "off")

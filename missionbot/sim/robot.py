@@ -36,6 +36,7 @@ class SimRobot:
         self.gps = None  # SimGps, attached by the session when the GPS is simulated
         self.imu = None  # SimImu
         self.pad = None  # SimPad
+        self.gas = None  # SimGasAnalyzer
 
     def sensor_rng(self) -> random.Random:
         return random.Random(self.rng.randrange(1 << 30))
@@ -70,6 +71,9 @@ class SimRobot:
             self.gps.tick(now, self.world.pose, self.world.v)
         if self.imu is not None:
             self.imu.tick(now, self.world.pose, self.world.omega)
+        if self.gas is not None:
+            pose = self.world.pose
+            self.gas.tick(now, self.chamber.is_down, pose.x, pose.y)
 
     @property
     def true_pose(self) -> Pose:

@@ -1,0 +1,126 @@
+"""A simulated LI-COR LI-7820 trace gas analyzer sampling the soil-gas chamber's headspace.
+
+Writes the instrument's own record stream at 1 Hz: header lines, DATAH, DATAU, then DATA lines
+with the byte-sum CHK column. While the chamber is down the headspace N2O follows the HMR model
+(Pedersen et al. 2010) from the true flux of the soil under the chamber — the plot nearest to
+where the chamber really is, else the field's default — and ambient air while it is up. Noise
+(≈ 0.4 ppb 1σ), drift, dropouts, DIAG faults and restarts (a new header, columns reordered).
+
+An independent implementation: it shares no code or tables with the analyzer driver."""
+from __future__ import annotations
+
+import datetime
+import logging
+import math
+import random
+from dataclasses import dataclass
+
+from ..scenario import GasSpec
+
+logger = logging.getLogger(__name__)
+
+EPOCH = 1780300800.0  # the instrument's clock at simulated t = 0: 2026-06-01 08:00:00 UTC
+PLOT_RADIUS_M = 0.5  # the chamber is over a plot's soil within this of its centre
+GAS_CONSTANT = 8.314
+N2O_N_MOLAR_MASS = 28.0134
+COLUMNS = ["DATAH", "SECONDS", "NANOSECONDS", "NDX", "DIAG", "REMARK", "DATE", "TIME", "H2O", "N2O",
+           "CAVITY_P", "CAVITY_T", "CHK"]
+UNITS = {"SECONDS": "secs", "NANOSECONDS": "nsecs", "NDX": "index", "DIAG": "diag", "REMARK": "", "DATE": "date",
+         "TIME": "time", "H2O": "ppm", "N2O": "ppb", "CAVITY_P": "kPa", "CAVITY_T": "°C", "CHK": "CHK"}
+DIAG_LASER = 16  # the DIAG bit the simulation raises for its analyzer fault
+
+
+@dataclass
+class Closure:
+    t: float  # simulated time the chamber came down
+    x: float
+    y: float
+    plot: str | None  # the plot under it, if any
+    flux: float  # true flux there, µg N2O-N m⁻² h⁻¹
+
+
+class SimGasAnalyzer:
+    def __init__(self, port, spec: GasSpec, rng: random.Random, plots: list[tuple[str, float, float]],
+                 height_m: float, temperature_k: float, pressure_pa: float, rate_hz: float = 1.0):
+        self.port = port
+        self.spec = spec
+        self.rng = rng
+        self.plots = plots
+        self.height_m = height_m
+        self.ug_per_ppb = N2O_N_MOLAR_MASS * pressure_pa / (GAS_CONSTANT * temperature_k) * 1e-3
+        self.period = 1.0 / rate_hz
+        self.columns = list(COLUMNS)
+        self.closures: list[Closure] = []
+        self._closed = False
+        self._next_t: float | None = None
+        self._index = 0
+        self.silent_until = -1.0
+        self.diag_until = -1.0
+        self.records = 0
+
+    # -- the soil and the headspace ---------------------------------------------------------------
+    def flux_at(self, x: float, y: float) -> tuple[str | None, float]:
+        best = min(self.plots, key=lambda p: math.hypot(p[1] - x, p[2] - y), default=None)
+        if best is not None and math.hypot(best[1] - x, best[2] - y) <= PLOT_RADIUS_M:
+            return best[0], self.spec.fluxes.get(best[0], self.spec.default_flux)
+        return None, self.spec.default_flux
+
+    @property
+    def true_flux(self) -> float | None:
+        """The true flux of the chamber's latest closure."""
+        return self.closures[-1].flux if self.closures else None
+
+    def headspace_ppb(self, now: float) -> float:
+        ambient = self.spec.ambient_ppb + self.spec.drift_ppb_per_h * now / 3600.0
+        if not self._closed:
+            return ambient
+        closure = self.closures[-1]
+        kappa, hours = self.spec.kappa_per_h, (now - closure.t) / 3600.0
+        rise_ug = closure.flux / (kappa * self.height_m) * (1.0 - math.exp(-kappa * hours))
+        return ambient + rise_ug / self.ug_per_ppb
+
+    # -- the instrument -----------------------------------------------------------------------------
+    def restart(self) -> None:
+        """Power cycle: the header again, and (as after a firmware update) H2O and N2O swapped."""
+        i, j = self.columns.index("H2O"), self.columns.index("N2O")
+        self.columns[i], self.columns[j] = self.columns[j], self.columns[i]
+        self._next_t = None
+
+    def tick(self, now: float, chamber_down: bool, x: float, y: float) -> None:
+        if chamber_down and not self._closed:
+            plot, flux = self.flux_at(x, y)
+            self.closures.append(Closure(now, x, y, plot, flux))
+        self._closed = chamber_down
+        if self._next_t is None:
+            self._write_header(now)
+            self._next_t = now
+        if now + 1e-9 < self._next_t:
+            return
+        self._next_t += self.period
+        if now < self.silent_until:
+            return
+        self._write_record(now)
+
+    def _write_header(self, now: float) -> None:
+        stamp = datetime.datetime.fromtimestamp(EPOCH + now, datetime.timezone.utc)
+        lines = ["Model:\tLI-7820", "SN:\tTG20-SIM01", "Software Version:\t2.1.41",
+                 f"Timestamp:\t{stamp:%Y-%m-%d %H:%M:%S}", "Timezone:\tUTC",
+                 "\t".join(self.columns), "\t".join(["DATAU"] + [UNITS[c] for c in self.columns[1:]])]
+        self.port.write(("\n".join(lines) + "\n").encode("utf-8"))
+
+    def _write_record(self, now: float) -> None:
+        instrument = EPOCH + now
+        seconds = int(instrument)
+        stamp = datetime.datetime.fromtimestamp(seconds, datetime.timezone.utc)
+        diag = DIAG_LASER if now < self.diag_until else 0
+        n2o = self.headspace_ppb(now) + self.rng.gauss(0.0, self.spec.noise_ppb)
+        values = {"SECONDS": str(seconds), "NANOSECONDS": str(int(round((instrument - seconds) * 1e9))),
+                  "NDX": str(self._index), "DIAG": str(diag), "REMARK": '""', "DATE": f"{stamp:%Y-%m-%d}",
+                  "TIME": f"{stamp:%H:%M:%S}", "H2O": f"{11800.0 + self.rng.gauss(0.0, 5.0):.3f}",
+                  "N2O": "nan" if diag else f"{n2o:.5f}", "CAVITY_P": f"{39.77 + self.rng.gauss(0, 0.001):.4f}",
+                  "CAVITY_T": "55.001"}
+        self._index += 10
+        body = "DATA\t" + "\t".join(values[c] for c in self.columns[1:-1]) + "\t"
+        encoded = body.encode("utf-8")
+        self.port.write(encoded + f"{sum(encoded) % 256:3d}\n".encode("ascii"))
+        self.records += 1
