@@ -227,20 +227,24 @@ def _cmd_records(args) -> int:
     rows = journal.measurements(args.mission)
     journal.close()
     columns = ["id", "run_id", "mission", "waypoint_id", "status", "start_utc", "end_utc", "duration_s",
-               "measured_s", "x", "y", "heading_deg", "park_error_m", "park_error_deg", "chamber"]
+               "measured_s", "x", "y", "heading_deg", "park_error_m", "park_error_deg", "chamber", "gas", "closure_t",
+               "flux", "flux_se", "flux_method", "flux_n", "flux_r", "flags", "true_flux"]
     if args.csv:
         writer = csv.DictWriter(sys.stdout, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
         return EXIT_OK
     print(f"{'id':>4} {'run':>4} {'mission':12s} {'waypoint':10s} {'status':11s} {'measured':>9s} "
-          f"{'x':>8s} {'y':>8s} {'park cm':>8s} started")
+          f"{'x':>8s} {'y':>8s} {'park cm':>8s} {'flux':>9s} {'± se':>7s} {'method':13s} started")
     for r in rows:
         park = "" if r["park_error_m"] is None else f"{r['park_error_m'] * 100:8.1f}"
         x = "" if r["x"] is None else f"{r['x']:8.2f}"
         y = "" if r["y"] is None else f"{r['y']:8.2f}"
+        flux = "" if r["flux"] is None else f"{r['flux']:9.2f}"
+        se = "" if r["flux_se"] is None else f"{r['flux_se']:7.2f}"
         print(f"{r['id']:4d} {r['run_id']:4d} {r['mission'][:12]:12s} {r['waypoint_id'][:10]:10s} {r['status']:11s} "
-              f"{r['measured_s'] or 0:8.1f}s {x:>8s} {y:>8s} {park:>8s} {r['start_utc']}")
+              f"{r['measured_s'] or 0:8.1f}s {x:>8s} {y:>8s} {park:>8s} {flux:>9s} {se:>7s} "
+              f"{(r['flux_method'] or ''):13s} {r['start_utc']}")
     return EXIT_OK
 
 

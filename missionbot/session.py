@@ -78,8 +78,12 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
         link.taps.append(writer.on_message_received)
         session.closers.append(writer.stop)
     if sensors:
-        _open_sensors(session, scenario, frame, gps_device or robot.gps.device, imu_device or robot.imu.device)
-        session.gas = _open_gas(session, scenario, gas_device or robot.gas.device, list(plots))
+        try:
+            _open_sensors(session, scenario, frame, gps_device or robot.gps.device, imu_device or robot.imu.device)
+            session.gas = _open_gas(session, scenario, gas_device or robot.gas.device, list(plots))
+        except Exception:
+            session.close()
+            raise
     return session
 
 

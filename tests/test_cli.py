@@ -112,7 +112,7 @@ def test_cross_process_over_slcan_pty(sim_hw, tmp_path):
     assert probe.stdout.count("device type 0xFFFF0192") == 2
     summary = tmp_path / "s.json"
     run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/short.yaml"),
-                          "--can", sim_hw["can"], "--gps", sim_hw["gps"], "--imu", sim_hw["imu"],
+                          "--can", sim_hw["can"], "--gps", sim_hw["gps"], "--imu", sim_hw["imu"], "--gas", sim_hw["gas"],
                           "--summary", str(summary), "--db", str(tmp_path / "j.db")],
                          capture_output=True, text=True, timeout=120, env=env)
     assert run.returncode == 0, run.stderr + run.stdout

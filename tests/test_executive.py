@@ -102,7 +102,7 @@ def test_override_mid_measurement_raises_the_chamber_first_and_redoes(tmp_path):
     journal = Journal(tmp_path / "journal.db")
     plot1 = [r for r in journal.measurements("demo") if r["waypoint_id"] == "plot-1"]
     assert [r["status"] for r in plot1] == ["interrupted", "completed"]
-    assert 0 < plot1[0]["measured_s"] < 10 and plot1[1]["measured_s"] == pytest.approx(10.0, abs=0.06)
+    assert 0 < plot1[0]["measured_s"] < 60 and plot1[1]["measured_s"] == pytest.approx(60.0, abs=0.06)
     assert ("Measure", "Paused", "manual override") in moves(summary["transitions"])
 
 

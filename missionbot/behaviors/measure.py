@@ -59,7 +59,7 @@ def compute_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig
     record = flux_of(series, f_detect)
     per_ppb = float(ppb_to_ug_n_per_m3(1.0, setup.pressure_pa, setup.temperature_k))
     fitted = record.fitted(series.t, setup.volume_m3, setup.area_m2)
-    curve = {"t_s": [round(t * 3600.0, 2) for t in series.t], "ppb": [round(c / per_ppb, 4) for c in series.c],
+    curve = {"closure_t_s": round(closure_t, 3), "t_s": [round(t * 3600.0, 2) for t in series.t], "ppb": [round(c / per_ppb, 4) for c in series.c],
              "fit_ppb": None if fitted is None else [round(c / per_ppb, 4) for c in fitted]}
     flags = tuple(record.flags) + (() if record.method else ("no_flux",))
     return FluxResult(record.flux, record.flux_se, record.method, record.n, record.linear_r, flags,

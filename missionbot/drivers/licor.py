@@ -139,6 +139,7 @@ class GasAnalyzer:
         self.counts: collections.Counter = collections.Counter()
         self.parser = LicorParser(self.counts, gas, model)
         self.last_ok_t: float | None = None
+        self.latest: GasReading | None = None  # the newest record, for observers
         self.read_errors = 0
         self._offset: float | None = None
 
@@ -160,6 +161,8 @@ class GasAnalyzer:
             if r.ok:
                 self.last_ok_t = now
             out.append(r)
+        if out:
+            self.latest = out[-1]
         return out
 
     def healthy(self, now: float) -> bool:

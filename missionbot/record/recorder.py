@@ -39,6 +39,7 @@ SERIES = {  # entity → its view's title and the names of its series, in the or
     "drive/voltage": ("capacitor (V)", ("left", "right")),
     "drive/heatsink": ("heatsink (°C)", ("left", "right")),
     "drive/pad": ("pad", ("linear", "angular", "enable")),
+    "gas": ("N2O (ppb)", ("measured",)),  # each plot's selected fit beside it, gas/fit/<plot>
 }
 NAN = float("nan")  # a value not known yet (no feedback before the first TPDO): a gap
 POSE_EVERY_S = 0.5
@@ -89,6 +90,7 @@ class Recorder:
         self._transitions = 0
         self._faults = 0
         self._fixes = 0
+        self._gas_seen = None
         self.truth = array("d")  # x, y, x, y, …: an hour's path in kilobytes, not megabytes
         self.estimate = array("d")
         self._log_static(mission)
@@ -151,6 +153,10 @@ class Recorder:
         if pad is not None and pad.state.connected and tick % 4 == 0:
             self._add("drive/pad", now, [pad.axis(pad.cfg.linear_axis), pad.axis(pad.cfg.angular_axis),
                                          float(pad.cfg.enable_button in pad.state.held)])
+        gas = session.gas
+        if gas is not None and gas.latest is not None and gas.latest is not self._gas_seen:
+            self._gas_seen = reading = gas.latest
+            self._add("gas", reading.t, [reading.values.get(gas.gas, NAN)])
         ekf = localiser.ekf if localiser is not None else None
         if tick % PATH_DECIMATION == 0:  # the paths drawn at the end: 2 Hz is plenty, and stays small
             if sim is not None:
@@ -239,6 +245,7 @@ class Recorder:
                 [(wp.x, wp.y) for wp, _ in parked], radii=0.05,
                 labels=[f"{wp.id}: {r['park_error_est_m'] * 100:.1f} cm, {r['park_error_est_deg']:.1f}°"
                         if r["park_error_est_m"] is not None else wp.id for wp, r in parked]))
+        self._log_fits(summary)
         self.rec.log("log/summary", rr.TextLog(f"outcome {summary['outcome']} after {now:.1f} s", level="INFO"))
         if not self.live:
             self.rec.flush()
@@ -248,6 +255,20 @@ class Recorder:
             except RuntimeError as exc:
                 logger.warning("live viewer: %s (the recording file is complete)", exc)
         self.rec.disconnect()
+
+
+    def _log_fits(self, summary: dict) -> None:
+        """Each measured plot's selected fit, on the gas view beside the measured series."""
+        rr = self.rr
+        for wp in summary["waypoints"]:
+            curve = (wp.get("flux") or {}).get("curve") or {}
+            if not curve.get("fit_ppb"):
+                continue
+            path = f"gas/fit/{wp['id']}"
+            self.rec.log(path, rr.SeriesLines(names=[f"{wp['id']} {wp['flux']['method']}"]), static=True)
+            times = np.asarray(curve["t_s"]) + curve["closure_t_s"]
+            rr.send_columns(path, indexes=[rr.TimeColumn(TIMELINE, duration=times)],
+                            columns=rr.Scalars.columns(scalars=np.asarray(curve["fit_ppb"])), recording=self.rec)
 
 
 def _value(reading, field: str) -> float:

@@ -1,5 +1,6 @@
-"""`missionbot report RUN`: a table per waypoint (errors, times, faults) and a PNG of the run
-(paths, GPS fixes, waypoints, parking results), from the run's summary and recording."""
+"""`missionbot report RUN`: a table per waypoint (errors, times, fluxes, faults) and a PNG of the
+run (paths, GPS fixes, waypoints, parking results, the plots coloured by their flux, and each
+plot's concentration curve with the selected fit), from the run's summary and recording."""
 from __future__ import annotations
 
 import json
@@ -32,6 +33,15 @@ def table(summary: dict) -> str:
                      f"{cell(wp['time_s'], 1, '8.1f')} {cell(wp['park_error_est_m'], 100)} "
                      f"{cell(wp['park_error_est_deg'], 1, '6.2f')} {cell(wp['park_error_true_m'], 100, '8.1f')} "
                      f"{cell(wp['park_error_true_deg'], 1, '7.2f')} {wp.get('attempts', 0):5d}")
+    measured = [wp for wp in summary["waypoints"] if wp.get("flux")]
+    if measured:
+        lines.append(f"{'waypoint':12s} {'flux':>9s} {'± se':>8s} {'true':>8s} {'method':14s} {'n':>4s}  "
+                     f"flags   (µg N2O-N m⁻² h⁻¹)")
+        for wp in measured:
+            f = wp["flux"]
+            lines.append(f"{wp['id'][:12]:12s} {cell(f['value'], 1, '9.2f')} {cell(f['se'], 1, '8.2f')} "
+                         f"{cell(f.get('true'), 1, '8.2f')} {(f['method'] or '—'):14s} {f['n']:4d}  "
+                         f"{','.join(wp.get('flags') or []) or '—'}")
     est = summary["estimator"]
     if est.get("position_rmse_m") is not None:
         lines.append(f"estimator: position RMSE {est['position_rmse_m'] * 100:.1f} cm, heading RMSE "
@@ -50,7 +60,10 @@ def plot(summary: dict, recording: Path | None, png: Path) -> None:
 
     from .recorder import read_recording
 
-    fig, ax = plt.subplots(figsize=(8, 8))
+    curves = [wp for wp in summary["waypoints"] if (wp.get("flux") or {}).get("curve", {}).get("t_s")]
+    fig = plt.figure(figsize=(13 if curves else 8, 8))
+    grid = fig.add_gridspec(max(1, min(len(curves), 6)), 2 if curves else 1, width_ratios=[3, 2] if curves else [1])
+    ax = fig.add_subplot(grid[:, 0])
     if recording is not None:
         data = read_recording(recording)
 
@@ -74,6 +87,9 @@ def plot(summary: dict, recording: Path | None, png: Path) -> None:
         for row in data.get("/world/parking", []):
             for (x, y), label in zip(row["Points2D:positions"], row.get("Points2D:labels") or []):
                 ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, -12), fontsize=7, color="tab:green")
+    _flux_map(fig, ax, summary, recording_waypoints(recording))
+    for i, wp in enumerate(curves[:6]):
+        _curve(fig.add_subplot(grid[i, 1]), wp)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -83,6 +99,42 @@ def plot(summary: dict, recording: Path | None, png: Path) -> None:
     fig.tight_layout()
     fig.savefig(png, dpi=90)
     plt.close(fig)
+
+
+def recording_waypoints(recording: Path | None) -> dict[str, tuple[float, float]]:
+    if recording is None:
+        return {}
+    from .recorder import read_recording
+
+    out = {}
+    for row in read_recording(recording).get("/world/waypoints", []):
+        for (x, y), label in zip(row["Points2D:positions"], row["Points2D:labels"]):
+            out[label] = (x, y)
+    return out
+
+
+def _flux_map(fig, ax, summary: dict, where: dict) -> None:
+    """The measured plots coloured by their flux on the field."""
+    points = [(where[wp["id"]], wp["flux"]["value"]) for wp in summary["waypoints"]
+              if wp["id"] in where and (wp.get("flux") or {}).get("value") is not None]
+    if not points:
+        return
+    scatter = ax.scatter([p[0][0] for p in points], [p[0][1] for p in points], c=[p[1] for p in points],
+                         cmap="viridis", s=220, marker="s", edgecolors="k", zorder=3, label="flux")
+    fig.colorbar(scatter, ax=ax, shrink=0.6, label="N2O flux (µg N m⁻² h⁻¹)")
+
+
+def _curve(ax, wp: dict) -> None:
+    f = wp["flux"]
+    curve = f["curve"]
+    ax.scatter(curve["t_s"], curve["ppb"], s=6, color="0.3")
+    if curve.get("fit_ppb"):
+        ax.plot(curve["t_s"], curve["fit_ppb"], color="tab:red", lw=1.2)
+    true = f" (true {f['true']:.1f})" if f.get("true") is not None else ""
+    value = "—" if f["value"] is None else f"{f['value']:.1f} ± {f['se']:.1f}"
+    ax.set_title(f"{wp['id']}: {value}{true} {f['method'] or ''}", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.set_ylabel("N2O ppb", fontsize=7)
 
 
 def report(run: str, png: str | None = None) -> tuple[str, Path]:

@@ -23,10 +23,17 @@ EPOCH = 1780300800.0  # the instrument's clock at simulated t = 0: 2026-06-01 08
 PLOT_RADIUS_M = 0.5  # the chamber is over a plot's soil within this of its centre
 GAS_CONSTANT = 8.314
 N2O_N_MOLAR_MASS = 28.0134
+# the LI-7820's record as its firmware 2.1 writes it, with what each column holds here
 COLUMNS = ["DATAH", "SECONDS", "NANOSECONDS", "NDX", "DIAG", "REMARK", "DATE", "TIME", "H2O", "N2O",
-           "CAVITY_P", "CAVITY_T", "CHK"]
+           "CAVITY_P", "CAVITY_T", "LASER_PHASE_P", "LASER_T", "RESIDUAL", "RING_DOWN_TIME", "THERMAL_ENCLOSURE_T",
+           "PHASE_ERROR", "LASER_T_SHIFT", "INPUT_VOLTAGE", "CHK"]
 UNITS = {"SECONDS": "secs", "NANOSECONDS": "nsecs", "NDX": "index", "DIAG": "diag", "REMARK": "", "DATE": "date",
-         "TIME": "time", "H2O": "ppm", "N2O": "ppb", "CAVITY_P": "kPa", "CAVITY_T": "°C", "CHK": "CHK"}
+         "TIME": "time", "H2O": "ppm", "N2O": "ppb", "CAVITY_P": "kPa", "CAVITY_T": "°C", "LASER_PHASE_P": "kPa",
+         "LASER_T": "°C", "RESIDUAL": "", "RING_DOWN_TIME": "µsecs", "THERMAL_ENCLOSURE_T": "°C",
+         "PHASE_ERROR": "counts", "LASER_T_SHIFT": "°C", "INPUT_VOLTAGE": "V", "CHK": "CHK"}
+INSTRUMENT = {"CAVITY_T": "55.001", "LASER_PHASE_P": "31.3080", "LASER_T": "34.8853", "RESIDUAL": "0.00221",
+              "RING_DOWN_TIME": "38.433", "THERMAL_ENCLOSURE_T": "54.4998", "LASER_T_SHIFT": "-0.10586",
+              "INPUT_VOLTAGE": "14.608"}
 DIAG_LASER = 16  # the DIAG bit the simulation raises for its analyzer fault
 
 
@@ -118,7 +125,7 @@ class SimGasAnalyzer:
                   "NDX": str(self._index), "DIAG": str(diag), "REMARK": '""', "DATE": f"{stamp:%Y-%m-%d}",
                   "TIME": f"{stamp:%H:%M:%S}", "H2O": f"{11800.0 + self.rng.gauss(0.0, 5.0):.3f}",
                   "N2O": "nan" if diag else f"{n2o:.5f}", "CAVITY_P": f"{39.77 + self.rng.gauss(0, 0.001):.4f}",
-                  "CAVITY_T": "55.001"}
+                  "PHASE_ERROR": f"{self.rng.gauss(0.0, 20.0):.1f}", **INSTRUMENT}
         self._index += 10
         body = "DATA\t" + "\t".join(values[c] for c in self.columns[1:-1]) + "\t"
         encoded = body.encode("utf-8")

@@ -9,6 +9,7 @@ from ..config import RobotConfig
 from ..estimation.geodesy import LocalFrame
 from ..runtime import Runtime
 from ..scenario import Scenario
+from .gas import SimGasAnalyzer
 from .gps import SimGps
 from .imu import SimImu
 from .pty_port import PtyPort
@@ -31,11 +32,15 @@ class SimHardware:
         self.bridge = SlcanPtyBridge(self.robot.hub).start() if pty else None
         self.ports: dict[str, PtyPort] = {}
         if pty:
-            self.ports = {"gps": PtyPort(), "imu": PtyPort()}
+            self.ports = {"gps": PtyPort(), "imu": PtyPort(), "gas": PtyPort()}
             self.robot.gps = SimGps(LocalFrame(*FIELD_DATUM), scenario.gps.model, scenario.gps.rate_hz,
                                     self.ports["gps"], self.robot.sensor_rng(), tuple(robot.gps.lever_arm_m))
             self.robot.imu = SimImu(self.ports["imu"], scenario.imu.rate_hz, self.robot.sensor_rng(),
                                     scenario.imu.compass_offset_deg)
+            chamber = robot.chamber  # no mission here: every plot has the scenario's default flux
+            self.robot.gas = SimGasAnalyzer(self.ports["gas"], scenario.gas, self.robot.sensor_rng(), [],
+                                            chamber.volume_m3 / chamber.area_m2, chamber.air_temperature_c + 273.15,
+                                            chamber.air_pressure_kpa * 1e3)
         self._thread: threading.Thread | None = None
 
     def _tick(self, now: float) -> None:

@@ -1,0 +1,92 @@
+"""The gas analyzer in the mission: every measurement ends with a flux in its record, committed
+with the phase change; an analyzer that goes silent holds the mission, flags the record and the
+measure_interrupted rule redoes it; a measurement without an analyzer says so."""
+import csv
+import io
+import json
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from missionbot.cli import main
+from missionbot.config import load_robot
+from missionbot.mission import load_mission
+from missionbot.run import RunOptions, run_mission
+from missionbot.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+DEMO = ROOT / "missions" / "demo.yaml"
+
+
+def _run(tmp_path, scenario_text: str, **options):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(scenario_text)
+    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=load_scenario(path), record=False, max_sim_s=600,
+                      **options)
+    return run_mission(load_mission(DEMO), load_robot(), opts)
+
+
+def _records(tmp_path):
+    with sqlite3.connect(tmp_path / "journal.db") as db:
+        db.row_factory = sqlite3.Row
+        return [dict(r) for r in db.execute("SELECT * FROM measurements ORDER BY id")]
+
+
+def test_the_demo_ends_with_a_flux_per_plot_near_the_truth(tmp_path, capsys):
+    scenario = tmp_path / "soil.yaml"
+    scenario.write_text("gas: {fluxes: {plot-1: 150, plot-2: 60}}\n")
+    summary_path = tmp_path / "summary.json"
+    assert main(["run", str(DEMO), "--scenario", str(scenario), "--db", str(tmp_path / "j.db"), "--no-record",
+                 "--summary", str(summary_path)]) == 0
+    summary = json.loads(summary_path.read_text())
+    for wp in summary["waypoints"]:
+        flux = wp["flux"]
+        assert flux["units"] == "ug N2O-N m-2 h-1" and flux["method"] in ("linear", "robust linear", "HMR")
+        assert flux["true"] == {"plot-1": 150, "plot-2": 60}[wp["id"]]
+        assert abs(flux["value"] - flux["true"]) < 4 * flux["se"] + 5, wp
+        assert flux["n"] >= 35 and flux["se"] > 0
+    capsys.readouterr()
+    assert main(["records", "--db", str(tmp_path / "j.db"), "--csv"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert [r["waypoint_id"] for r in rows] == ["plot-1", "plot-2"] and all(r["status"] == "completed" for r in rows)
+    for row, wp in zip(rows, summary["waypoints"]):
+        assert float(row["flux"]) == pytest.approx(wp["flux"]["value"], abs=1e-3)
+        assert row["flux_method"] == wp["flux"]["method"] and int(row["flux_n"]) == wp["flux"]["n"]
+    with sqlite3.connect(tmp_path / "j.db") as db:  # the series itself is kept, every second of it
+        counts = db.execute("SELECT measurement_id, COUNT(*) FROM samples GROUP BY measurement_id").fetchall()
+    assert [n for _, n in counts] == [pytest.approx(61, abs=1), pytest.approx(46, abs=1)]
+
+
+def test_an_analyzer_that_goes_silent_holds_flags_and_redoes(tmp_path):
+    # plot-1's chamber is down from about 16 s; the analyzer is silent from 30 s for 10 s
+    summary = _run(tmp_path, "gas: {fluxes: {plot-1: 100}}\n"
+                             "faults: [{at_s: 30, kind: gas_dropout, duration_s: 10}]\n")
+    assert summary["outcome"] == "completed"
+    records = _records(tmp_path)
+    assert [(r["waypoint_id"], r["status"]) for r in records] == \
+        [("plot-1", "interrupted"), ("plot-1", "completed"), ("plot-2", "completed")]
+    assert "analyzer_silent" in records[0]["flags"].split(",")
+    assert records[1]["measured_s"] == pytest.approx(60.0, abs=0.06)  # redone in full
+    assert records[1]["closure_t"] > 40.0 and records[1]["flux"] is not None
+    plot1 = summary["waypoints"][0]
+    assert "analyzer_silent" in plot1["flags"] and plot1["flux"]["value"] is not None
+    holds = [t for t in summary["transitions"] if t["to"] == "Paused"]
+    assert holds and holds[0]["cause"] == "gas analyzer silent"
+    assert summary["sensors"]["gas"]["accepted"] > 100
+
+
+def test_a_restart_of_the_analyzer_mid_measurement_loses_nothing(tmp_path):
+    summary = _run(tmp_path, "gas: {fluxes: {plot-1: 100}}\nfaults: [{at_s: 40, kind: gas_restart}]\n")
+    assert summary["outcome"] == "completed" and summary["sensors"]["gas"]["header"] == 2
+    records = _records(tmp_path)
+    assert [r["status"] for r in records] == ["completed", "completed"]
+    assert records[0]["flux_n"] >= 55  # the columns found again by name after the new header
+
+
+def test_without_an_analyzer_a_measurement_is_a_timer_that_says_so(tmp_path):
+    summary = _run(tmp_path, "{}\n", gas_device="none")
+    assert summary["outcome"] == "completed"
+    assert all(wp["measured"] and wp["flux"] is None and wp["flags"] == ["no_analyzer"]
+               for wp in summary["waypoints"])
+    assert all(r["flags"] == "no_analyzer" and r["flux"] is None for r in _records(tmp_path))
