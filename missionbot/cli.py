@@ -131,7 +131,7 @@ def _kind_of(path: Path) -> str:
             return "mission"
         if "geometry" in data or "can" in data:
             return "robot"
-        if data.keys() & {"start", "gps", "imu", "wheels", "faults", "pad"}:
+        if data.keys() & {"start", "gps", "imu", "wheels", "gas", "faults", "pad"}:
             return "scenario"
     raise ConfigError(path, getattr(data, "line", 1), "(top)", "not a mission, robot, scenario or pad script file")
 

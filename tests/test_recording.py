@@ -46,10 +46,21 @@ def test_recording_holds_transitions_and_path(tmp_path, capsys):
     assert all(len(row["Scalars:scalars"]) == 4 for row in data["/drive/current"] if row.get("sim_time") is not None)
     labels = data["/world/parking"][0]["Points2D:labels"]
     assert labels[0].startswith("plot-1: ")
-    # and the report reads the same run
+    # the analyzer's N2O every second, and each plot's selected fit beside it, on the measurement's times
+    n2o = [row for row in data["/gas"] if row.get("sim_time") is not None]
+    assert len(n2o) == pytest.approx(summary["sim_time_s"], abs=3) and all(300 < r["Scalars:scalars"][0] < 400 for r in n2o)
+    for wp in summary["waypoints"]:
+        fit = [row for row in data[f"/gas/fit/{wp['id']}"] if row.get("sim_time") is not None]
+        curve = wp["flux"]["curve"]
+        assert [r["Scalars:scalars"][0] for r in fit] == pytest.approx(curve["fit_ppb"])
+        assert fit[0]["sim_time"] == pytest.approx(curve["closure_t_s"] + curve["t_s"][0])
+    # and the report reads the same run: the fluxes in its table
     assert main(["report", summary["recording"]]) == 0
     out = capsys.readouterr().out
     assert "plot-1" in out and "completed" in out
+    flux_rows = [line for line in out.splitlines() if line.startswith("plot-") and "ug" not in line and
+                 any(m in line for m in ("HMR", "robust linear", " linear"))]
+    assert len(flux_rows) == 2 and f"{summary['waypoints'][0]['flux']['value']:.2f}" in flux_rows[0]
     assert Path(summary["recording"]).with_suffix(".png").stat().st_size > 10_000
 
 

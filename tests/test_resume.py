@@ -40,6 +40,10 @@ def test_kill_9_mid_measurement_then_resume(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert _measurements(db)[-1][1] == "started"  # the crash left it open
+    with sqlite3.connect(db) as conn:  # and its analyzer series up to the last second before the kill
+        measured_s = conn.execute("SELECT measured_s FROM measurements ORDER BY id DESC LIMIT 1").fetchone()[0]
+        samples = conn.execute("SELECT COUNT(*), MAX(t) - MIN(t) FROM samples").fetchone()
+    assert samples[0] >= int(measured_s) and samples[1] >= int(measured_s) - 1
     # the killed run's report: what it had done when it was last heard of
     killed = json.loads((tmp_path / "short-1.json").read_text())
     assert killed["outcome"] == "running" and killed["waypoints"][0]["arrived"]
