@@ -58,6 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     simhw.add_argument("--robot", default=None)
     simhw.add_argument("--seed", type=int, default=0)
     simhw.add_argument("--scenario", default=None, help="start pose and GPS/IMU error models")
+    simhw.add_argument("--ack", action="store_true",
+                       help="answer every transmitted frame with z/Z as a Lawicel CANUSB adapter does")
 
     diagram = sub.add_parser("diagram", help="print a state machine as mermaid")
     diagram.add_argument("machine", choices=["node", "nmt", "cia402", "mode", "mission"])
@@ -162,7 +164,7 @@ def _cmd_sim_hw(args) -> int:
     from .scenario import load_scenario
 
     scenario = load_scenario(args.scenario) if args.scenario else None
-    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True, scenario=scenario)
+    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True, scenario=scenario, ack=args.ack)
     print(json.dumps(hardware.devices), flush=True)
 
     def _stop(signum, frame):

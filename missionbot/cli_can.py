@@ -1,7 +1,9 @@
 """`missionbot can ...`: commissioning commands for the drive controllers."""
 from __future__ import annotations
 
+import argparse
 import contextlib
+import dataclasses
 import logging
 import sys
 import time
@@ -24,10 +26,25 @@ class UsageError(ValueError):
     pass
 
 
+def _connection_options(parser, default) -> None:
+    parser.add_argument("--robot", default=default)
+    parser.add_argument("--can", dest="can_spec", default=default, help="python-can spec (default: the robot's)")
+
+
+class _Commands(argparse._SubParsersAction):
+    """Subcommands that also take ``--can``/``--robot`` after their name (``can probe --can SPEC``
+    is ``can --can SPEC probe``)."""
+
+    def add_parser(self, name, **kwargs):
+        parser = super().add_parser(name, **kwargs)
+        _connection_options(parser, argparse.SUPPRESS)  # given here, it overrides; absent, the parent's holds
+        return parser
+
+
 def add_parser(sub) -> None:
     can_p = sub.add_parser("can", help="commission the drive controllers")
-    can_p.add_argument("--robot", default=None)
-    can_p.add_argument("--can", dest="can_spec", default=None, help="python-can spec (default: the robot's)")
+    _connection_options(can_p, None)
+    can_p.register("action", "parsers", _Commands)
     cmds = can_p.add_subparsers(dest="can_command", required=True)
     probe = cmds.add_parser("probe", help="NMT state, device type, identity, heartbeat, PDO mapping")
     probe.add_argument("nodes", nargs="*")
@@ -38,9 +55,9 @@ def add_parser(sub) -> None:
     sdo.add_argument("value", nargs="?")
     faults = cmds.add_parser("faults", help="active faults with their text")
     faults.add_argument("nodes", nargs="*")
-    spin = cmds.add_parser("spin", help="enable one motor, ramp to RPM, print feedback, ramp down")
-    spin.add_argument("node")
-    spin.add_argument("rpm", type=float)
+    spin = cmds.add_parser("spin", help="enable one motor, ramp to RPM (motor rpm), print feedback, ramp down")
+    spin.add_argument("node", help="left, right or a node id (no robot-config entry needed)")
+    spin.add_argument("rpm", type=float, help="motor rpm, as the controller counts it")
     spin.add_argument("--seconds", type=float, default=3.0)
     dump = cmds.add_parser("dump", help="print live frames, labelled")
     dump.add_argument("--seconds", type=float, default=None, help="stop after S seconds (default: Ctrl-C)")
@@ -71,16 +88,18 @@ def parse_object(text: str) -> tuple[int, int]:
 
 
 @contextlib.contextmanager
-def connect(robot: RobotConfig, spec_text: str | None):
+def connect(robot: RobotConfig, spec_text: str | None, clock):
+    """The link, its frames stamped by ``clock``: the simulated robot in a thread of its own, or
+    the adapter read by the link's receive thread."""
     spec = parse_can_spec(spec_text or robot.can.spec)
     hardware = None
     if spec.is_sim:
         from .sim.hw import SimHardware
 
         hardware = SimHardware(robot).start()
-        link = CanLink(hardware.robot.adapter, name="sim")
+        link = CanLink(hardware.robot.adapter, name="sim", stamp=clock.now, threaded=True)
     else:
-        link = CanLink(lambda: open_bus(spec), name=str(spec))
+        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True)
     try:
         yield link
     finally:
@@ -104,12 +123,19 @@ def _targets(robot, names):
 
 
 def run(args, robot: RobotConfig) -> int:
-    with connect(robot, args.can_spec) as link:
+    from .clock import WallClock
+
+    clock = WallClock()
+    with connect(robot, args.can_spec, clock) as link:
+        if args.can_command == "spin":
+            side, node_id = resolve_node(robot, args.node)
+            one = _one_node_robot(robot, side, node_id)
+            drive = CanopenDrive(link, one, sides=(Side.LEFT,))
+            drive.nodes[Side.LEFT].name = side.value if side is not None else f"node {node_id}"
+            return _spin(drive, one, args, clock)
         drive = CanopenDrive(link, robot)
         if args.can_command == "dump":
             return _dump(link, args.seconds)
-        if args.can_command == "spin":
-            return _spin(drive, robot, args)
         with drive.background_rx():
             if args.can_command == "probe":
                 time.sleep(0.6)  # hear at least one heartbeat at the factory period (500 ms)
@@ -212,30 +238,51 @@ def _dump(link: CanLink, seconds: float | None) -> int:
     return 0
 
 
-def _spin(drive: CanopenDrive, robot: RobotConfig, args) -> int:
-    from .clock import WallClock
+def _one_node_robot(robot: RobotConfig, side: Side | None, node_id: int) -> RobotConfig:
+    """The robot as `spin` drives it: the one node (its config entry, or a bare id) as 'left'."""
+    node = robot.can.node(side) if side is not None else dataclasses.replace(robot.can.left, node_id=node_id)
+    other = robot.can.right if node.node_id != robot.can.right.node_id else robot.can.left
+    return dataclasses.replace(robot, can=dataclasses.replace(robot.can, left=node, right=other))
+
+
+FOLLOW_TOLERANCE = 0.25  # at full speed the motor must be within this share of the command
+
+
+def _spin(drive: CanopenDrive, robot: RobotConfig, args, clock) -> int:
+    """One motor up to ``args.rpm`` (motor rpm), held, and down again; exit 1 when it never
+    reached Operation Enabled or never followed the command."""
+    from .drivers.gen4_node import BringUpError
+    from .fsm import cia402
     from .runtime import Runtime
 
-    side, _ = resolve_node(robot, args.node)
-    if side is None:
-        raise UsageError("spin needs a node from the robot config (left or right)")
-    clock = WallClock()
-    drive.bring_up(clock.now())
+    node = drive.nodes[Side.LEFT]
+    name = node.name
+    try:
+        drive.bring_up(clock.now())
+    except BringUpError as exc:
+        print(f"bring-up failed: {exc}", file=sys.stderr)
+        return 1
     runtime = Runtime(clock)
     ramp_s = 1.0
     total = ramp_s * 2 + args.seconds
     start = clock.now()
+    seen = {"enabled": False, "followed": args.rpm == 0, "faults": []}
 
     def tick(now: float) -> None:
         t = now - start
         scale = min(1.0, t / ramp_s, max(0.0, (total - t) / ramp_s))
-        drive.rpm_override = {side: args.rpm * scale, _other(side): 0.0}
+        drive.rpm_override = {Side.LEFT: args.rpm * scale}
         drive.set_command(DriveCommand.stop(), True)
         drive.tick(now)
-        fb = drive.nodes[side].feedback
+        seen["faults"] += [f.text for f in drive.new_faults]
+        drive.new_faults.clear()
+        fb = node.feedback
+        seen["enabled"] |= node.power.state == cia402.ENABLED
+        if fb is not None and scale == 1.0 and abs(fb.motor_rpm - args.rpm) <= FOLLOW_TOLERANCE * abs(args.rpm):
+            seen["followed"] = True
         if fb is not None and int(t * 10) != int((t - 0.05) * 10):
             print(f"t={t:5.2f}s cmd={args.rpm * scale:8.1f} rpm actual={fb.motor_rpm:8.1f} rpm "
-                  f"state={drive.nodes[side].power.state}", flush=True)
+                  f"state={node.power.state}", flush=True)
         if t >= total:
             runtime.stop()
 
@@ -250,8 +297,11 @@ def _spin(drive: CanopenDrive, robot: RobotConfig, args) -> int:
         with contextlib.suppress(Exception):
             drive.tick(clock.now())
         drive.shutdown()
+    if not seen["enabled"]:
+        why = f" ({'; '.join(dict.fromkeys(seen['faults']))})" if seen["faults"] else ""
+        print(f"{name}: never reached Operation Enabled (stayed {node.power.state}){why}", file=sys.stderr)
+        return 1
+    if not seen["followed"]:
+        print(f"{name}: enabled but never followed {args.rpm:.0f} rpm within {FOLLOW_TOLERANCE:.0%}", file=sys.stderr)
+        return 1
     return 0
-
-
-def _other(side: Side) -> Side:
-    return Side.RIGHT if side is Side.LEFT else Side.LEFT

@@ -132,6 +132,7 @@ class SimMotorConfig:
     thermal_resistance_k_per_w: float = 0.05
     thermal_time_constant_s: float = 300.0
     ambient_temperature_c: float = 20.0
+    brake_force_n: float = 1200.0  # per side: the spring-applied motor brake, on while the power stage is off
 
 
 @dataclass(frozen=True)

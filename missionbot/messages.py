@@ -78,6 +78,8 @@ class FaultKind(enum.Enum):
     CAN_ERROR = "can_error"
     BRINGUP = "bringup"
     CHAMBER = "chamber"
+    COMMAND = "command"  # a behaviour asked for a non-finite speed
+    MALFORMED_FRAME = "malformed_frame"  # a frame that could not be decoded (counted, ignored)
 
 
 @dataclass(frozen=True)
@@ -97,9 +99,11 @@ class CanCounters:
     frames_rx: int = 0
     errors: int = 0
     recoveries: int = 0
+    malformed: int = 0  # received, but no decoder could make sense of it
 
     def as_json(self) -> dict:
-        return {"frames_tx": self.frames_tx, "frames_rx": self.frames_rx, "errors": self.errors}
+        return {"frames_tx": self.frames_tx, "frames_rx": self.frames_rx, "errors": self.errors,
+                "malformed": self.malformed}
 
 
 @dataclass

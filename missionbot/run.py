@@ -4,9 +4,12 @@ Wires the session (clock, CAN drive, GPS, IMU, localiser), the pad, the journal 
 executive into the tick loop, and writes the run summary."""
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -129,6 +132,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "waypoints": [r.as_json() for r in runner.results],
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
+            "drive_notes": list(drive.notes),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
                         "imu": dict(localiser.imu.counts) if localiser.imu else None,
                         "gas": dict(gas.counts) if gas is not None else None},
@@ -140,17 +144,34 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     reported = None  # (waypoint, phase, faults) of the summary last written beside the recording
     wall_start = time.monotonic()
     outcome, error = "failed", None
+    stopped_by: list[int] = []
+
+    def on_signal(signum, _frame) -> None:  # SIGTERM, SIGINT: stop at the end of this tick, cleanly
+        stopped_by.append(signum)
+        session.runtime.stop()
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         drive.bring_up(session.clock.now())
         session.runtime.add("localiser", robot.can.command_rate_hz, localiser.tick)
         session.runtime.add("control", robot.can.command_rate_hz, control)
-        session.runtime.run(until=lambda now: runner.finished, duration=opts.max_sim_s)
+        if not stopped_by:
+            session.runtime.run(until=lambda now: runner.finished, duration=opts.max_sim_s)
         outcome = {"Done": "completed", "Failed": "failed"}.get(runner.state, "aborted")
+        if stopped_by and not runner.finished:
+            outcome = "interrupted"
+            logger.warning("stopped by %s: zero, disable, pre-operational", signal.Signals(stopped_by[0]).name)
     except Exception as exc:  # bring-up failure and the like: reported, nothing driven
         logger.error("run failed: %s", exc)
         error = str(exc)
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         drive.set_command(drive.command.stop(), False)
+        with contextlib.suppress(Exception):  # the zero goes out before the controllers are stood down
+            drive.tick(session.clock.now())
         session.close()
         journal.end_run(run_id, outcome)
         journal.close()

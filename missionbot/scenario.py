@@ -15,10 +15,11 @@ logger = logging.getLogger(__name__)
 
 FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
                     "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption", "imu_stop", "imu_corruption",
-                    "pad_loss", "gas_dropout", "gas_diag", "gas_restart"]
+                    "pad_loss", "gas_dropout", "gas_diag", "gas_restart", "drive_disable", "controller_reboot",
+                    "can_garbage"]
 GpsModel = Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"]
-NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss"}
-NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag"}
+NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot"}
+NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "drive_disable", "can_garbage"}
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,8 @@ class FaultSpec:
             return "duration_s", "must be positive"
         if self.kind in NEEDS_DURATION and self.duration_s is None:
             return "duration_s", f"{self.kind} needs duration_s"
+        if self.kind == "can_garbage" and not 0.0 < self.rate <= 2000.0:
+            return "rate", "can_garbage needs rate: frames per second, within 0..2000"
         if self.kind in ("nmea_corruption", "imu_corruption") and not 0.0 < self.rate <= 0.5:
             return "rate", "byte corruption rate must be within 0..0.5 (e.g. 0.01)"
         if self.kind == "gps_quality" and self.quality is None:

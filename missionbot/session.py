@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,7 +66,7 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
         link = CanLink(sim.adapter, name="sim", stamp=clock.now)
     else:
         clock = WallClock()
-        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=time.time)
+        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True)
     runtime = Runtime(clock, keep_stats=keep_stats)
     if sim is not None:
         runtime.add("sim", PHYSICS_RATE_HZ, sim.tick)  # first, so the drive sees this tick's frames

@@ -2,6 +2,7 @@
 expected outcome asserted — what stops, what is recorded, what resumes — and nothing lost.
 (kill -9 mid-measurement: test_resume.py; malformed missions: test_mission_files.py.)"""
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -110,11 +111,17 @@ def test_can_rx_error(tmp_path):
     assert not any(s[2] == "Fault" for s in steps(summary))  # recovered without a latch
 
 
-def test_bus_off(tmp_path):
-    summary = run_scenario(tmp_path, "bus-off")
+def test_bus_off(tmp_path):  # the bus stays off for its second, across reopens
+    received = []
+    summary = run_scenario(tmp_path, "bus-off", observer=lambda now, s, e: received.append(
+        (now, s.link.counters.frames_rx, s.link.counters.errors)))
     nothing_lost(summary)
-    assert summary["can"]["errors"] >= 1
+    during = [(n, e) for t, n, e in received if 5.05 <= t <= 5.95]
+    assert during[0][0] == during[-1][0]  # not one frame while the bus was off, reopened or not
+    assert during[-1][1] - during[0][1] >= 2  # it was reopened, and found off again
+    assert [n for t, n, _ in received if t >= 6.2][0] > during[-1][0]  # and heard again after
     assert any(f["kind"] == "can_error" and "bus-off" in f["text"] for f in summary["faults"])
+    assert any(f["kind"] == "heartbeat_loss" for f in summary["faults"])  # a real outage: latched, acknowledged
 
 
 def test_gps_dropout(tmp_path):
@@ -170,3 +177,53 @@ def test_gps_quality_change(tmp_path):
     assert summary["waypoints"][0]["park_error_est_m"] <= 0.05
     assert summary["waypoints"][1]["park_error_true_m"] <= 0.05
     assert summary["estimator"]["gps_accepted"] > 200
+
+
+def test_drive_disable(tmp_path):
+    """All wheels or none: one controller leaving Operation Enabled without an EMCY."""
+    ticks = []
+
+    def observer(now, session, executive):
+        nodes = session.drive.nodes
+        ticks.append((now, {side: nodes[side].power.state for side in Side},
+                      {side: session.drive.last_sent.get(side) for side in Side}, session.sim.true_pose.yaw))
+
+    summary = run_scenario(tmp_path, "drive-disable", observer)
+    nothing_lost(summary)
+    seen = next(i for i, (t, states, _, _) in enumerate(ticks) if t >= 3.0 and states[Side.LEFT] != "OperationEnabled")
+    assert ticks[seen][0] - 3.0 < 0.1
+    for side in Side:  # the tick it is seen: zero to both, the right one too
+        assert ticks[seen][2][side][1] == 0
+    assert all(sent[side][1] == 0 for t, _, sent, _ in ticks[seen:] if t < 6.0 for side in Side)
+    yaw = [y for t, _, _, y in ticks if 3.0 <= t <= 5.0]
+    assert max(yaw) - min(yaw) < math.radians(2.0)  # the robot did not turn on one wheel
+    drop = next(f for f in summary["faults"] if f["kind"] == "drive_state")
+    assert drop["source"] == "left" and "without an EMCY" in drop["text"]
+    # re-enabling after the acknowledge: never one wheel with speed while the other is not enabled
+    for _, states, sent, _ in ticks:
+        for side, other in ((Side.LEFT, Side.RIGHT), (Side.RIGHT, Side.LEFT)):
+            if sent[side] and sent[side][1] != 0:
+                assert states[other] == "OperationEnabled"
+
+
+def test_controller_reboot(tmp_path):
+    summary = run_scenario(tmp_path, "controller-reboot")
+    nothing_lost(summary)
+    assert any(f["kind"] == "nmt_state" and "rebooted" in f["text"] and f["source"] == "right"
+               for f in summary["faults"])
+    assert any(t["cause"] == "acknowledged" for t in summary["transitions"])
+
+
+def test_can_garbage(tmp_path):
+    counts = []
+
+    def observer(now, session, executive):
+        sent = sum(c.frames_sent for c in session.sim.controllers.values())
+        counts.append((now, sent, session.link.counters.frames_rx, session.sim.hub.garbage_sent))
+
+    summary = run_scenario(tmp_path, "can-garbage", observer)
+    nothing_lost(summary)
+    assert not [f for f in summary["faults"] if f["kind"] not in ("malformed_frame",)]
+    (_, sent0, received0, _), (_, sent, received, garbage) = counts[0], counts[-1]
+    assert garbage >= 200 * 29  # the garbage was there
+    assert received - received0 == (sent - sent0) + garbage  # and not one real frame was lost to it

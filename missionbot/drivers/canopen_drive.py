@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import time
 
 import can
 import canopen
 from canopen.network import MessageListener
 
+from .. import gen4_objects as g4
 from ..config import RobotConfig
 from ..fsm import cia402, nmt
 from ..kinematics import body_to_wheels, saturate, wheel_speed_to_motor_rpm
@@ -24,16 +26,20 @@ logger = logging.getLogger(__name__)
 
 NMT_START, NMT_PRE_OPERATIONAL, NMT_RESET_COMMUNICATION = 0x01, 0x80, 0x82
 RX_THREAD_POLL_S = 0.002
+MALFORMED_REPORT_S = 1.0  # a stream of bad frames is one warning a second per COB-ID, all counted
 
 
 class CanopenDrive:
-    def __init__(self, link: CanLink, robot: RobotConfig):
+    def __init__(self, link: CanLink, robot: RobotConfig, sides: tuple[Side, ...] = tuple(Side)):
+        """``sides``: the nodes driven (commissioning drives one)."""
         self.link = link
         self.robot = robot
         self.cfg = robot.can
         self.network = canopen.Network(link)
         self.nodes = {side: DriveNode(self.network, side, self.cfg.node(side), self.cfg, str(robot.eds_path),
-                                      robot.geometry) for side in Side}
+                                      robot.geometry) for side in sides}
+        self._malformed_reported: dict[int, float] = {}
+        self.notes: list[str] = []  # what bring-up found and did (a fault reset), for the run summary
         self.command = DriveCommand.stop()
         self.enable = False
         self.now = 0.0
@@ -78,29 +84,77 @@ class CanopenDrive:
                         raise BringUpError(f"{node.name} (node {node.cfg.node_id}): no boot-up within "
                                            f"{self.cfg.bootup_timeout_s} s")
             for node in self.nodes.values():
-                try:
-                    node.configure()
-                except canopen.SdoCommunicationError as exc:
-                    raise BringUpError(f"{node.name} (node {node.cfg.node_id}): SDO: {exc}") from exc
-                except canopen.SdoAbortedError as exc:
-                    raise BringUpError(f"{node.name} (node {node.cfg.node_id}): SDO abort: {exc}") from exc
+                self._configure(node)
             self._send_master_heartbeat()
             for node in self.nodes.values():
                 self.send_nmt(NMT_START, node.cfg.node_id)
+        started = self.link.now()  # the watchdog counts from here, not from the start of a slow bring-up
         for node in self.nodes.values():
-            node.last_heartbeat = now
-            node.last_feedback = now
+            node.last_heartbeat = max(node.last_heartbeat or started, started)
+            node.last_feedback = started
             node.watching = True
         self._next_heartbeat = now
         logger.info("drive up: %s", ", ".join(f"{n.name}={n.cfg.node_id}" for n in self.nodes.values()))
 
+    def _configure(self, node: DriveNode) -> None:
+        """SDO configuration; a controller left in Fault (the last run was killed, its master
+        heartbeat consumer tripped) gets a fault reset, and the run is told."""
+        try:
+            node.configure()
+            state = cia402.decode_statusword(node.sdo_read(g4.STATUSWORD, 0))
+            if state in (cia402.FAULT, cia402.FAULT_REACTION):
+                node.sdo_write(g4.CONTROLWORD, 0, 0)
+                node.sdo_write(g4.CONTROLWORD, 0, cia402.CONTROLWORD["fault_reset"])
+                note = f"{node.name} (node {node.cfg.node_id}) was in Fault at bring-up (an earlier run ended " \
+                       f"without a clean stop?): fault reset"
+                logger.warning(note)
+                self.notes.append(note)
+                self._record(Fault(self.now, node.name, FaultKind.BRINGUP, note))
+        except canopen.SdoCommunicationError as exc:
+            raise BringUpError(f"{node.name} (node {node.cfg.node_id}): SDO: {exc}") from exc
+        except canopen.SdoAbortedError as exc:
+            raise BringUpError(f"{node.name} (node {node.cfg.node_id}): SDO abort: {exc}") from exc
+
+    def _reconfigure(self, node: DriveNode, now: float) -> None:
+        """A controller that rebooted while running: configured and started again (its fault stays
+        latched for the operator; it drives again only after the acknowledge)."""
+        node.needs_configure = False
+        node.watching = False
+        try:
+            with self.background_rx():
+                self._configure(node)
+                self.send_nmt(NMT_START, node.cfg.node_id)
+            logger.warning("%s: reconfigured after a reboot", node.name)
+        except BringUpError as exc:
+            node.needs_configure = True  # tried again next tick; its fault holds everything still
+            logger.warning("%s: reconfiguration failed: %s", node.name, exc)
+        node.power.machine.set_state(cia402.NOT_READY)
+        started = self.link.now()
+        node.last_heartbeat, node.last_feedback, node.watching = started, started, True
+
     def shutdown(self) -> None:
-        """Zero speed, disable, pre-operational. Safe to call more than once."""
+        """Zero, then the controllers' own watches disarmed over SDO (master-heartbeat consumer,
+        RPDO timeout) while our heartbeat still runs, then disable and pre-operational: the next
+        run finds them clean. Safe to call more than once; a dead bus costs at most the SDO timeouts."""
+        was_up = [node for node in self.nodes.values() if node.watching]
         for node in self.nodes.values():
             node.watching = False
-            for controlword in (cia402.CONTROLWORD["disable_operation"], cia402.CONTROLWORD["disable_voltage"]):
-                with contextlib.suppress(can.CanError):
-                    node.send_command(controlword, 0)
+            with contextlib.suppress(can.CanError):
+                node.send_command(cia402.CONTROLWORD["disable_operation"], 0)
+        if was_up:
+            with contextlib.suppress(can.CanError):
+                self._send_master_heartbeat()
+            with self.background_rx():
+                for node in was_up:
+                    try:
+                        node.sdo_write(g4.HEARTBEAT_CONSUMER, 1, 0)
+                        node.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, 0)
+                    except (canopen.SdoCommunicationError, canopen.SdoAbortedError, can.CanError) as exc:
+                        logger.warning("%s: watches not disarmed (%s): it will trip when our heartbeat stops",
+                                       node.name, exc)
+        for node in self.nodes.values():
+            with contextlib.suppress(can.CanError):
+                node.send_command(cia402.CONTROLWORD["disable_voltage"], 0)
         with contextlib.suppress(can.CanError):
             for node in self.nodes.values():
                 self.send_nmt(NMT_PRE_OPERATIONAL, node.cfg.node_id)
@@ -114,6 +168,7 @@ class CanopenDrive:
         self.new_faults.append(fault)
 
     def pump(self, now: float) -> None:
+        """Everything the adapter has delivered; a frame no decoder can read is counted and dropped."""
         self.now = now
         for node in self.nodes.values():
             node.now = now
@@ -121,8 +176,21 @@ class CanopenDrive:
             msg = self.link.recv(0.0)
             if msg is None:
                 return
-            if not msg.is_remote_frame:
+            if msg.is_remote_frame:
+                continue
+            try:
                 self.network.notify(msg.arbitration_id, msg.data, msg.timestamp)
+            except Exception as exc:  # a short EMCY, a TPDO cut short, a callback's bug: never the run's end
+                self._malformed(msg, exc)
+
+    def _malformed(self, msg: can.Message, exc: Exception) -> None:
+        self.link.counters.malformed += 1
+        last = self._malformed_reported.get(msg.arbitration_id)
+        if last is None or self.now - last >= MALFORMED_REPORT_S:
+            self._malformed_reported[msg.arbitration_id] = self.now
+            text = f"0x{msg.arbitration_id:03X} [{len(msg.data)}] {bytes(msg.data).hex()}: {type(exc).__name__}: {exc}"
+            logger.warning("malformed frame %s", text)
+            self._record(Fault(self.now, "can", FaultKind.MALFORMED_FRAME, text))
 
     def _send_master_heartbeat(self) -> None:
         self.network.send_message(0x700 + self.cfg.master_node_id, b"\x05")
@@ -132,41 +200,54 @@ class CanopenDrive:
         return all(node.healthy for node in self.nodes.values())
 
     def set_command(self, command: DriveCommand, enable: bool) -> None:
+        if not (math.isfinite(command.v) and math.isfinite(command.omega)):
+            self._record(Fault(self.now, "drive", FaultKind.COMMAND,
+                               f"non-finite command v={command.v} ω={command.omega}: zero instead"))
+            command, enable = DriveCommand.stop(), False
         self.command = command
         self.enable = enable
 
+    @property
+    def all_enabled(self) -> bool:
+        return all(node.power.state == cia402.ENABLED for node in self.nodes.values())
+
     def tick(self, now: float) -> None:
-        """Pump the bus, watch, then send both nodes' command frames in this same tick."""
+        """Pump the bus, watch, then send every node's command frame in this same tick: speed only
+        while every node is healthy and in Operation Enabled (all wheels or none), each send on
+        its own, so one node's failure never costs another its frame."""
         self.pump(now)
         for node in self.nodes.values():
+            if node.needs_configure:
+                self._reconfigure(node, now)
             node.check_watchdog(now)
             for fault in node.faults:
                 self._record(fault)
             node.faults.clear()
         healthy = self.healthy
         enable = self.enable and healthy
-        command = saturate(self.command, self.robot.geometry, self.robot.limits) if enable else DriveCommand.stop()
+        motion = enable and self.all_enabled  # the nodes enable together; none moves before all can
+        command = saturate(self.command, self.robot.geometry, self.robot.limits) if motion else DriveCommand.stop()
         if self.enable and not healthy:
             self.zero_forced_ticks += 1
         wheels = body_to_wheels(command, self.robot.geometry)
-        try:
-            if now >= self._next_heartbeat:
-                self._next_heartbeat = max(self._next_heartbeat + self.cfg.master_heartbeat_ms / 1000.0, now)
+        if now >= self._next_heartbeat:
+            self._next_heartbeat = max(self._next_heartbeat + self.cfg.master_heartbeat_ms / 1000.0, now)
+            with contextlib.suppress(can.CanError):  # counted and reported by the link, which reopens it
                 self._send_master_heartbeat()
-            for side, node in self.nodes.items():
-                speed = wheels.left if side is Side.LEFT else wheels.right
-                rpm = wheel_speed_to_motor_rpm(speed, self.robot.geometry, node.cfg.motor_direction)
-                if self.rpm_override is not None:
-                    rpm = self.rpm_override.get(side, 0.0) if enable else 0.0
-                # a silent node may still be listening: it gets its zero too
-                if node.nmt.state in (nmt.OPERATIONAL, nmt.LOST):
-                    frame = node.command_frame(enable, rpm)
+        for side, node in self.nodes.items():
+            speed = wheels.left if side is Side.LEFT else wheels.right
+            rpm = wheel_speed_to_motor_rpm(speed, self.robot.geometry, node.cfg.motor_direction)
+            if self.rpm_override is not None:
+                rpm = self.rpm_override.get(side, 0.0) if motion else 0.0
+            # a silent node may still be listening: it gets its zero too
+            if node.nmt.state in (nmt.OPERATIONAL, nmt.LOST):
+                frame = node.command_frame(enable, rpm if motion else 0.0)
+                self.last_sent[side] = frame
+                with contextlib.suppress(can.CanError):
                     node.send_command(*frame)
-                    self.last_sent[side] = frame
-                    if self.outputs[side]:
+                if self.outputs[side]:
+                    with contextlib.suppress(can.CanError):
                         node.send_outputs(self.outputs[side])
-        except can.CanError:
-            pass  # counted and reported by the link, which reopens the adapter
         for node in self.nodes.values():
             node.rearm()
 

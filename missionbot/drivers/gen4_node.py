@@ -22,6 +22,7 @@ from .pdo_layout import pdo_layout
 logger = logging.getLogger(__name__)
 
 FEEDBACK_PERIOD_MS = 25  # TPDO1, 40 Hz
+ENABLE_TIMEOUT_S = 1.0  # commanded toward Operation Enabled this long without getting there: a fault
 POWER_PERIOD_MS = 100  # TPDO2 and TPDO3, 10 Hz
 _POWER_SCALE = {
     (g4.MOTOR_CURRENTS, g4.IQ_SUB): g4.CURRENT_SCALE, (g4.MOTOR_CURRENTS, g4.ID_SUB): g4.CURRENT_SCALE,
@@ -58,7 +59,10 @@ class DriveNode:
         self.faults: list[Fault] = []  # new faults, drained by the drive each tick
         self._raised: set[FaultKind] = set()
         self.booted = threading.Event()
+        self.needs_configure = False  # it rebooted while running: configure and start it again
         self.reset_requested = False
+        self.wants_enabled = False  # the last command frame led toward Operation Enabled
+        self._enable_asked_at: float | None = None
         self.tick_period = 1.0 / can_cfg.command_rate_hz
         self.watching = False
         network.subscribe(0x700 + node_cfg.node_id, self._on_heartbeat)
@@ -71,12 +75,13 @@ class DriveNode:
     # -- receive callbacks (run while the drive pumps the bus, so self.now is the loop time) --
     def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
         if not data:
-            return
-        self.last_heartbeat = self.now
+            return  # malformed: ignored (the watchdog sees the silence)
+        self.last_heartbeat = timestamp or self.now  # when it arrived
         if data[0] == 0x00:
             self.booted.set()
             if self.watching:
                 self._fault(FaultKind.NMT_STATE, "controller rebooted (boot-up seen while running)")
+                self.needs_configure = True
         if self.nmt.heard(data[0]) and self.watching and self.nmt.state != nmt.OPERATIONAL:
             self._fault(FaultKind.NMT_STATE, f"NMT state {self.nmt.state}")
 
@@ -101,18 +106,23 @@ class DriveNode:
             return
         else:
             values = layout.unpack(pdo_map.data)
+        arrived = pdo_map.timestamp or self.now
         if (g4.VELOCITY_ACTUAL, 0) in values or (g4.STATUSWORD, 0) in values:
             statusword = values.get((g4.STATUSWORD, 0), self.feedback.statusword if self.feedback else 0)
             rpm = float(values.get((g4.VELOCITY_ACTUAL, 0), self.feedback.motor_rpm if self.feedback else 0.0))
             self.feedback = WheelFeedback(
-                self.side, self.now, rpm,
+                self.side, arrived, rpm,
                 motor_rpm_to_wheel_speed(rpm, self.geometry, self.cfg.motor_direction), statusword)
-            self.last_feedback = self.now
+            self.last_feedback = arrived
             observed = cia402.decode_statusword(statusword)
             if observed is not None:
+                before = self.power.state
                 self.power.follow(observed)
                 if self.watching and observed in (cia402.FAULT, cia402.FAULT_REACTION):
                     self._fault(FaultKind.DRIVE_STATE, f"CiA 402 state {observed}")
+                elif self.watching and before == cia402.ENABLED and observed != cia402.ENABLED \
+                        and self.wants_enabled:
+                    self._fault(FaultKind.DRIVE_STATE, f"left Operation Enabled without an EMCY (now {observed})")
         if any(key in values for key in _POWER_SCALE):
             self._power_values.update(values)
             v = {key: self._power_values.get(key, 0) * scale for key, scale in _POWER_SCALE.items()}
@@ -200,6 +210,15 @@ class DriveNode:
             self._fault(FaultKind.HEARTBEAT_LOSS, f"no heartbeat for {consumer * 1000:.0f} ms")
         if self.last_feedback is None or now - self.last_feedback > self.can_cfg.feedback_timeout_ms / 1000.0:
             self._fault(FaultKind.FEEDBACK_LOSS, "velocity feedback (TPDO1) stopped")
+        if self.wants_enabled and self.power.state != cia402.ENABLED:
+            if self._enable_asked_at is None:
+                self._enable_asked_at = now
+            elif now - self._enable_asked_at > ENABLE_TIMEOUT_S:
+                self._enable_asked_at = None
+                self._fault(FaultKind.DRIVE_STATE, f"did not reach Operation Enabled within {ENABLE_TIMEOUT_S:.0f} s "
+                                                   f"(stays {self.power.state})")
+        else:
+            self._enable_asked_at = None
 
     @property
     def healthy(self) -> bool:
@@ -220,6 +239,9 @@ class DriveNode:
             self._raised.clear()
 
     def command_frame(self, enable: bool, rpm: float) -> tuple[int, int]:
+        """(controlword, target rpm): toward Operation Enabled when ``enable``; the target only
+        once there (the drive passes rpm 0 until every node is)."""
+        self.wants_enabled = enable and self.power.state != cia402.FAULT
         if self.power.state == cia402.FAULT:  # a fault stays until acknowledged
             if self.reset_requested:  # one rising edge of bit 7 per acknowledge
                 self.reset_requested = False

@@ -17,7 +17,8 @@ logger = logging.getLogger(__name__)
 LOCALISATION_GOOD_FOR_S = 1.0  # a hold ends when localisation has been good this long
 ACK_WINDOW_S = 1.5  # an acknowledge waits this long for the controllers to clear their faults
 HEALTHY_FOR_S = 0.3  # ...and the drive must then have been healthy this long
-WARNINGS = {FaultKind.CAN_ERROR}  # recorded, not latched: the link recovers by itself
+# recorded, not latched: the link recovers by itself; a bad frame is dropped; a bring-up note
+WARNINGS = {FaultKind.CAN_ERROR, FaultKind.MALFORMED_FRAME, FaultKind.BRINGUP}
 
 
 @dataclass

@@ -31,6 +31,11 @@ class SimCanHub:
         self.corrupt_rate = 0.0
         self.frames = 0
         self.lock = threading.RLock()  # sim-hw: the pty reader and the tick both send
+        self.bus_off = False  # the bus itself is off (a short, a babbling node): every adapter on it sees it
+        self.garbage_rate = 0.0  # random frames per second from a faulty device on the bus
+        self.garbage_sent = 0
+        self.reserved_ids: set[int] = set()  # COB-IDs the garbage never uses (the robot's own devices)
+        self._garbage_due = 0.0
 
     def attach_device(self, on_frame: Callable[[can.Message], None]) -> None:
         self.devices.append(on_frame)
@@ -45,6 +50,20 @@ class SimCanHub:
             msg = can.Message(arbitration_id=msg.arbitration_id, data=data, is_extended_id=msg.is_extended_id,
                               timestamp=msg.timestamp)
         return msg
+
+    def tick_garbage(self, now: float) -> None:
+        """A faulty device: random ids (none of the robot's) and payloads of random length."""
+        if not self.garbage_rate:
+            self._garbage_due = now
+            return
+        while self._garbage_due <= now:
+            self._garbage_due += 1.0 / self.garbage_rate
+            can_id = self.rng.randrange(0x800)
+            while can_id in self.reserved_ids:
+                can_id = self.rng.randrange(0x800)
+            data = bytes(self.rng.randrange(256) for _ in range(self.rng.randrange(9)))
+            self.garbage_sent += 1
+            self.from_device(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
 
     def from_adapter(self, msg: can.Message, sender: Attached | None = None) -> None:
         with self.lock:
@@ -90,13 +109,17 @@ class SimAdapter(can.BusABC):
     def set_bus_off(self, bus_off: bool) -> None:
         self._bus_off = bus_off
 
+    @property
+    def bus_off(self) -> bool:
+        return self._bus_off or self.hub.bus_off
+
     def deliver(self, msg: can.Message) -> None:
         with self._ready:
             self._queue.append(msg)
             self._ready.notify()
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        if self._bus_off:
+        if self.bus_off:
             raise can.CanOperationError("simulated bus-off")
         self.hub.from_adapter(msg, sender=self)
 
@@ -104,7 +127,7 @@ class SimAdapter(can.BusABC):
         if self._pending_error is not None:
             text, self._pending_error = self._pending_error, None
             raise can.CanOperationError(text)
-        if self._bus_off:
+        if self.bus_off:
             return can.Message(is_error_frame=True, timestamp=self.hub.now()), False
         if not timeout:  # polled from the tick: no lock needed, deque pops are atomic
             return (self._queue.popleft() if self._queue else None), False

@@ -56,10 +56,14 @@ class FaultInjector:
             for adapter in self.sim.hub.adapters:
                 if hasattr(adapter, "inject_receive_error"):
                     adapter.inject_receive_error()
-        elif fault.kind == "bus_off":
-            for adapter in list(self.sim.hub.adapters):
-                if hasattr(adapter, "set_bus_off"):
-                    adapter.set_bus_off(on)
+        elif fault.kind == "bus_off":  # the bus, not one adapter: a reopened adapter is off too
+            self.sim.hub.bus_off = on
+        elif fault.kind == "can_garbage":
+            self.sim.hub.garbage_rate = fault.rate if on else 0.0
+        elif fault.kind == "drive_disable":
+            controller.force_disabled(on)
+        elif fault.kind == "controller_reboot" and on:
+            controller.power_on(self.sim.hub.now())
         elif fault.kind == "gps_jump" and self.sim.gps is not None:
             self.sim.gps.offset = [fault.dx_m, fault.dy_m] if on else [0.0, 0.0]
         elif fault.kind == "gps_quality" and self.sim.gps is not None:

@@ -44,6 +44,7 @@ class _HubNetwork(canopen.Network):
         if self.owner.silent:
             return
         msg = can.Message(arbitration_id=can_id, data=bytes(data), is_extended_id=False, is_remote_frame=remote)
+        self.owner.frames_sent += 1
         self.hub.from_device(msg, sender=self.owner.on_frame)
 
 
@@ -62,6 +63,7 @@ class SimGen4Faults:
     heartbeat_stopped: bool = False  # producer silent (node alive otherwise)
     locked_mapping: bool = False  # PDO mapping writes refused (access level too low)
     tpdo_stopped: bool = False  # feedback stops while heartbeats go on
+    forced_disabled: bool = False  # an interlock: Switch On Disabled, no EMCY, enable refused
 
 
 _TYPE_FMT = {1: "B", 2: "b", 3: "h", 4: "i", 5: "B", 6: "H", 7: "I"}
@@ -74,6 +76,7 @@ class SimGen4:
         self.node_id = node_id
         self.hub = hub
         self.silent = False
+        self.frames_sent = 0
         self.faults = SimGen4Faults()
         self.local = canopen.LocalNode(node_id, g4.object_dictionary(eds_path, node_id))
         self.network = _HubNetwork(hub, self)
@@ -253,6 +256,9 @@ class SimGen4:
             if subindex and not self._od_int(comm, 1) & PDO_INVALID:
                 raise SdoAbortedError(ABORT_MAPPING_WHILE_VALID)
         if index == g4.CONTROLWORD:
+            if self.faults.forced_disabled:
+                self._controlword = value
+                return  # the interlock is open: no command leaves Switch On Disabled
             if value == self._controlword:
                 return  # the same word every RPDO: nothing new to do
             for command in cia402.commands_of_controlword(value, self._controlword):
@@ -276,6 +282,14 @@ class SimGen4:
             self._pdos_stale = True
 
     # -- faults ---------------------------------------------------------------------------
+    def force_disabled(self, on: bool) -> None:
+        """An interlock opens (a seat switch, an enable input): the drive drops to Switch On
+        Disabled without an EMCY and refuses to enable until it closes again."""
+        self.faults.forced_disabled = on
+        if on and self.power.state not in (cia402.FAULT, cia402.FAULT_REACTION):
+            self.power.machine.set_state(cia402.DISABLED)
+            self.target_rpm = 0
+
     def raise_fault(self, emcy_code: int, fault_id: int) -> None:
         if self.power.state in (cia402.FAULT, cia402.FAULT_REACTION):
             return
@@ -309,7 +323,8 @@ class SimGen4:
         self._watch(now, operational)
         enabled = operational and self.power.state == cia402.ENABLED
         braking = not enabled and abs(self.drive.rpm) > 1.0 and self.power.state != cia402.DISABLED
-        self.drive.step(self.target_rpm if enabled else 0.0, enabled or braking, dt)
+        holding = self.power.state in (cia402.NOT_READY, cia402.DISABLED)  # no torque: the brake is applied
+        self.drive.step(self.target_rpm if enabled else 0.0, enabled or braking, dt, brake=holding)
         if self.drive.heatsink_temperature > OVERTEMPERATURE_C:
             self.raise_fault(g4.EMCY_DEVICE_TEMPERATURE, g4.FAULT_OVERTEMPERATURE)
         if self._heartbeat_ms and now >= self._next_heartbeat:

@@ -27,7 +27,8 @@ class DriveTrain:
         self.capacitor_voltage = self.params.battery_voltage_v
         self.heatsink_temperature = self.params.ambient_temperature_c
 
-    def step(self, target_rpm: float, enabled: bool, dt: float) -> None:
+    def step(self, target_rpm: float, enabled: bool, dt: float, brake: bool = False) -> None:
+        """``brake``: the motor's spring-applied brake holds (the power stage is off)."""
         p, g = self.params, self.geometry
         side_mass = p.vehicle_mass_kg / 2.0
         if enabled:
@@ -43,7 +44,7 @@ class DriveTrain:
         self.id = -0.05 * abs(iq)
         wheel_force = p.torque_constant_nm_per_a * iq * g.gear_ratio / g.wheel_radius_m
         speed = self.rpm / RPM_PER_RAD_S / g.gear_ratio * g.wheel_radius_m
-        resistance = p.rolling_resistance_n / 2.0
+        resistance = p.rolling_resistance_n / 2.0 + (p.brake_force_n if brake and not enabled else 0.0)
         if abs(speed) > 1e-3:
             wheel_force -= math.copysign(resistance, speed)
             new_speed = speed + wheel_force / side_mass * dt

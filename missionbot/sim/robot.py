@@ -30,6 +30,9 @@ class SimRobot:
             self.controllers[side] = SimGen4(side.value, node.node_id, str(robot.eds_path), self.hub,
                                              robot.geometry, robot.sim, robot.limits.motor_current_a)
             self.hub.attach_device(self.controllers[side].on_frame)
+            self.hub.reserved_ids |= {0x000, 0x080, 0x080 + node.node_id, 0x700 + node.node_id, 0x580 + node.node_id,
+                                      0x600 + node.node_id, *(base + node.node_id for base in range(0x180, 0x580, 0x80))}
+        self.hub.reserved_ids.add(0x700 + robot.can.master_node_id)
         self._last = clock_now()
         self._powered = False
         self.chamber = SimChamber(robot.chamber.travel_s)
@@ -59,6 +62,7 @@ class SimRobot:
             self.power_on(now)
         dt = now - self._last
         self._last = now
+        self.hub.tick_garbage(now)
         for controller in self.controllers.values():
             controller.tick(now, dt)
         left = self.controllers[Side.LEFT]

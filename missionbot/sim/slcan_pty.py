@@ -17,6 +17,7 @@ from .bus import SimCanHub
 logger = logging.getLogger(__name__)
 
 OK, ERROR = b"\r", b"\a"
+ACK_STANDARD, ACK_EXTENDED = b"z\r", b"Z\r"  # a Lawicel CANUSB's answer to each transmit command
 
 
 def encode_frame(msg: can.Message) -> bytes:
@@ -50,8 +51,10 @@ def decode_frame(line: str) -> can.Message | None:
 
 
 class SlcanPtyBridge:
-    def __init__(self, hub: SimCanHub):
+    def __init__(self, hub: SimCanHub, ack: bool = False):
+        """``ack``: answer every transmitted frame with z/Z as a Lawicel CANUSB does."""
         self.hub = hub
+        self.ack = ack
         self.master_fd, self._slave_fd = os.openpty()
         tty.setraw(self._slave_fd)
         os.set_blocking(self.master_fd, False)
@@ -111,6 +114,8 @@ class SlcanPtyBridge:
                 self._write(ERROR)
                 return
             self.hub.from_adapter(msg, sender=self)
+            if self.ack:
+                self._write(ACK_EXTENDED if kind in "TR" else ACK_STANDARD)
         elif kind in "OL":
             self.is_open = True
             self._write(OK)

@@ -1,0 +1,2 @@
+- {at_s: 8.0, press: start}
+- {at_s: 8.5, press: a}

@@ -1,0 +1,2 @@
+- {at_s: 6.0, press: start}
+- {at_s: 6.5, press: a}
