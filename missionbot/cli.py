@@ -60,6 +60,7 @@ def _parser() -> argparse.ArgumentParser:
     simhw.add_argument("--scenario", default=None, help="start pose and GPS/IMU error models")
     simhw.add_argument("--ack", action="store_true",
                        help="answer every transmitted frame with z/Z as a Lawicel CANUSB adapter does")
+    simhw.add_argument("--frame-ms", type=float, default=0.0, help="a slow adapter: milliseconds per transmitted frame")
 
     diagram = sub.add_parser("diagram", help="print a state machine as mermaid")
     diagram.add_argument("machine", choices=["node", "nmt", "cia402", "mode", "mission"])
@@ -164,7 +165,8 @@ def _cmd_sim_hw(args) -> int:
     from .scenario import load_scenario
 
     scenario = load_scenario(args.scenario) if args.scenario else None
-    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True, scenario=scenario, ack=args.ack)
+    hardware = SimHardware(load_robot(args.robot), seed=args.seed, pty=True, scenario=scenario, ack=args.ack,
+                           frame_ms=args.frame_ms)
     print(json.dumps(hardware.devices), flush=True)
 
     def _stop(signum, frame):

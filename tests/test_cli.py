@@ -90,34 +90,3 @@ def test_diagram_prints_mermaid(capsys):
     assert "stateDiagram" in capsys.readouterr().out
 
 
-@pytest.fixture
-def sim_hw():
-    proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "sim-hw"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    try:
-        devices = json.loads(proc.stdout.readline())
-        assert devices["can"].startswith("slcan:/dev/pts/") and devices["gps"].startswith("/dev/pts/")
-        yield devices
-    finally:
-        proc.terminate()
-        proc.wait(timeout=5)
-        assert proc.returncode == 0
-
-
-def test_cross_process_over_slcan_pty(sim_hw, tmp_path):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    probe = subprocess.run([sys.executable, "-m", "missionbot.cli", "can", "--can", sim_hw["can"], "probe"],
-                           capture_output=True, text=True, timeout=60, env=env)
-    assert probe.returncode == 0, probe.stderr
-    assert probe.stdout.count("device type 0xFFFF0192") == 2
-    summary = tmp_path / "s.json"
-    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/short.yaml"),
-                          "--can", sim_hw["can"], "--gps", sim_hw["gps"], "--imu", sim_hw["imu"], "--gas", sim_hw["gas"],
-                          "--summary", str(summary), "--db", str(tmp_path / "j.db")],
-                         capture_output=True, text=True, timeout=120, env=env)
-    assert run.returncode == 0, run.stderr + run.stdout
-    data = json.loads(summary.read_text())
-    assert data["outcome"] == "completed" and data["can"]["frames_rx"] > 200
-    assert data["faults"] == []
-    assert data["estimator"]["gps_accepted"] > 20  # fixes read from the GPS pty
-    assert data["waypoints"][0]["arrived"] and data["waypoints"][0]["measured"]

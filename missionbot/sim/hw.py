@@ -24,13 +24,13 @@ class SimHardware:
     """A SimRobot stepped on the wall clock (in a thread of its own when ``background``)."""
 
     def __init__(self, robot: RobotConfig, seed: int = 0, pty: bool = False, scenario: Scenario | None = None,
-                 ack: bool = False):
+                 ack: bool = False, frame_ms: float = 0.0):
         scenario = scenario or Scenario()
         self.clock = WallClock()
         self.robot = SimRobot(robot, self.clock.now, seed=seed, start=scenario.start.pose, slip=scenario.wheels.slip)
         self.runtime = Runtime(self.clock)
         self.runtime.add("sim", PHYSICS_RATE_HZ, self._tick)
-        self.bridge = SlcanPtyBridge(self.robot.hub, ack=ack).start() if pty else None
+        self.bridge = SlcanPtyBridge(self.robot.hub, ack=ack, frame_s=frame_ms / 1000.0).start() if pty else None
         self.ports: dict[str, PtyPort] = {}
         if pty:
             self.ports = {"gps": PtyPort(), "imu": PtyPort(), "gas": PtyPort()}

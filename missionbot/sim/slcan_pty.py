@@ -8,6 +8,7 @@ import logging
 import os
 import select
 import threading
+import time
 import tty
 
 import can
@@ -51,10 +52,12 @@ def decode_frame(line: str) -> can.Message | None:
 
 
 class SlcanPtyBridge:
-    def __init__(self, hub: SimCanHub, ack: bool = False):
-        """``ack``: answer every transmitted frame with z/Z as a Lawicel CANUSB does."""
+    def __init__(self, hub: SimCanHub, ack: bool = False, frame_s: float = 0.0):
+        """``ack``: answer every transmitted frame with z/Z as a Lawicel CANUSB does; ``frame_s``:
+        the time the adapter takes for each frame the host transmits (a slow USB adapter)."""
         self.hub = hub
         self.ack = ack
+        self.frame_s = frame_s
         self.master_fd, self._slave_fd = os.openpty()
         tty.setraw(self._slave_fd)
         os.set_blocking(self.master_fd, False)
@@ -113,6 +116,8 @@ class SlcanPtyBridge:
             if msg is None or not self.is_open:
                 self._write(ERROR)
                 return
+            if self.frame_s:
+                time.sleep(self.frame_s)
             self.hub.from_adapter(msg, sender=self)
             if self.ack:
                 self._write(ACK_EXTENDED if kind in "TR" else ACK_STANDARD)
