@@ -38,11 +38,13 @@ def sim_speedup(record: bool, repeats: int = 5) -> float:
     return max(speeds)
 
 
-def realtime_loop(seconds: float = 10.0) -> dict:
-    """The 20 Hz drive loop on the wall clock against the simulated robot in another process."""
+def realtime_loop(seconds: float = 10.0, *sim_hw_options: str) -> dict:
+    """The 20 Hz drive loop on the wall clock against the simulated robot in another process
+    (``--ack``: its adapter acknowledges every frame as a Lawicel CANUSB does)."""
     from .session import open_session
 
-    proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "sim-hw"], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "sim-hw", *sim_hw_options],
+                            stdout=subprocess.PIPE, text=True)
     try:
         spec = json.loads(proc.stdout.readline())["can"]
         robot = load_robot()

@@ -27,8 +27,8 @@ def test_bring_up_reaches_operation_enabled(session):
         sim = session.sim.controller(side)
         assert sim.nmt_state == 0x05 and sim.power.state == cia402.ENABLED
         # the heartbeat producer time and consumer entry were written over SDO
-        assert sim._heartbeat_ms == session.robot.can.node_heartbeat_ms
-        assert sim._consumer_node == session.robot.can.master_node_id
+        assert sim.heartbeat_ms == session.robot.can.node_heartbeat_ms
+        assert sim.consumer_node == session.robot.can.master_node_id
 
 
 def test_pdo_bytes_and_feedback(session):

@@ -25,7 +25,7 @@ from ..messages import CanCounters
 logger = logging.getLogger(__name__)
 
 REOPEN_INTERVAL_S = 0.5
-RX_POLL_S = 0.002
+RX_POLL_S = 0.02  # the receive blocks at most this long: frames wake it at once; only stopping waits
 RX_QUEUE_FRAMES = 20000  # ~10 s of a busy 500 kbit/s bus: beyond it the oldest go, counted
 
 

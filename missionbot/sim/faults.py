@@ -3,16 +3,16 @@ from __future__ import annotations
 
 import logging
 
-from .. import gen4_objects as g4
 from ..scenario import FaultSpec
+from . import gen4
 from .robot import SimRobot
 
 logger = logging.getLogger(__name__)
 
 _EMCY = {
-    "overtemperature": (g4.EMCY_DEVICE_TEMPERATURE, g4.FAULT_OVERTEMPERATURE),
-    "rpdo_timeout": (g4.EMCY_RPDO_TIMEOUT, g4.FAULT_RPDO_TIMEOUT),
-    "generic": (g4.EMCY_GENERIC, g4.FAULT_GENERIC),
+    "overtemperature": (gen4.EMCY_TEMPERATURE, gen4.SEVCON_OVERTEMPERATURE),
+    "rpdo_timeout": (gen4.EMCY_RPDO_TIMEOUT, gen4.SEVCON_RPDO_TIMEOUT),
+    "generic": (gen4.EMCY_GENERIC, gen4.SEVCON_GENERIC),
 }
 
 

@@ -4,9 +4,23 @@ from __future__ import annotations
 
 import math
 import random
+import struct
 
-from ..drivers import imu_3dmgx3 as gx3
 from ..messages import Pose
+
+# the device's side of its protocol (3DM-GX3-25 data communications protocol): commands, and the
+# replies it writes — the command byte echoed, big-endian fields, the 62 500 Hz timer, a 16-bit
+# big-endian sum of every byte before it
+TIMER_HZ = 62500.0
+EULER, EULER_RATES, CONTINUOUS, DEVICE_ID = 0xCE, 0xCF, 0xC4, 0xEA
+CONTINUOUS_CONFIRM = (0xC1, 0x29)
+STOP = bytes([0xFA, 0x75, 0xB4])
+REPLIES = {EULER: ">B3fI", EULER_RATES: ">B6fI", CONTINUOUS: ">BBI", DEVICE_ID: ">BB16s"}
+
+
+def reply(command: int, *fields) -> bytes:
+    body = struct.pack(REPLIES[command], command, *fields)
+    return body + struct.pack(">H", sum(body) & 0xFFFF)
 
 
 def compass_offset(yaw: float, amplitude_rad: float) -> float:
@@ -36,19 +50,18 @@ class SimImu:
         if waiting:
             self._commands.extend(self.port.read(waiting))
         while self._commands:
-            if self._commands[:3] == gx3.STOP_CONTINUOUS:
+            if self._commands[:3] == STOP:
                 self.streaming = None
                 del self._commands[:3]
-            elif self._commands[0] == gx3.CMD_CONTINUOUS and len(self._commands) >= 4:
-                self.streaming = self._commands[3]
-                self.port.write(gx3.build_packet(gx3.REPLY_FORMATS[gx3.CMD_CONTINUOUS], gx3.CMD_CONTINUOUS,
-                                                 self._commands[3], 0))
+            elif self._commands[0] == CONTINUOUS and len(self._commands) >= 4:
+                if tuple(self._commands[1:3]) == CONTINUOUS_CONFIRM:
+                    self.streaming = self._commands[3]
+                    self.port.write(reply(CONTINUOUS, self._commands[3], 0))
                 del self._commands[:4]
-            elif self._commands[0] == gx3.CMD_DEVICE_ID and len(self._commands) >= 2:
-                self.port.write(gx3.build_packet(gx3.REPLY_FORMATS[gx3.CMD_DEVICE_ID], gx3.CMD_DEVICE_ID,
-                                                 self._commands[1], b"3DM-GX3-25 (sim)".ljust(16)))
+            elif self._commands[0] == DEVICE_ID and len(self._commands) >= 2:
+                self.port.write(reply(DEVICE_ID, self._commands[1], b"3DM-GX3-25 (sim)".ljust(16)))
                 del self._commands[:2]
-            elif self._commands[0] in (gx3.CMD_CONTINUOUS, gx3.CMD_DEVICE_ID, 0xFA) and len(self._commands) < 4:
+            elif self._commands[0] in (CONTINUOUS, DEVICE_ID, 0xFA) and len(self._commands) < 4:
                 break  # the rest of the command has not arrived yet
             else:
                 del self._commands[:1]
@@ -70,12 +83,12 @@ class SimImu:
         roll = self.rng.gauss(0.0, 0.002)
         pitch = self.rng.gauss(0.0, 0.002)
         rate_z = -(yaw_rate + self.gyro_bias + self.rng.gauss(0.0, self.gyro_noise))  # z down
-        timer = int(now * gx3.TIMER_HZ) & 0xFFFFFFFF
-        if self.streaming == gx3.CMD_EULER:
-            packet = gx3.build_packet(gx3.REPLY_FORMATS[gx3.CMD_EULER], gx3.CMD_EULER, roll, pitch, ned_yaw, timer)
+        timer = int(now * TIMER_HZ) & 0xFFFFFFFF
+        if self.streaming == EULER:
+            packet = reply(EULER, roll, pitch, ned_yaw, timer)
         else:
-            packet = gx3.build_packet(gx3.REPLY_FORMATS[gx3.CMD_EULER_RATES], gx3.CMD_EULER_RATES, roll, pitch,
-                                      ned_yaw, self.rng.gauss(0, 0.003), self.rng.gauss(0, 0.003), rate_z, timer)
+            packet = reply(EULER_RATES, roll, pitch, ned_yaw, self.rng.gauss(0, 0.003), self.rng.gauss(0, 0.003),
+                           rate_z, timer)
         if self.corruption_rate:
             packet = bytes(b if self.rng.random() >= self.corruption_rate else self.rng.randrange(256) for b in packet)
         self.port.write(packet)

@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Optional
 
 from ..config import PadConfig
-from ..drivers.gamepad import EV_ABS, EV_KEY, EV_SYN
 from ..yamlsource import ConfigError, bind, load_yaml
+
+EV_SYN, EV_KEY, EV_ABS = 0x00, 0x01, 0x03  # linux/input-event-codes.h
 
 STICKS = ("left_x", "left_y", "right_x", "right_y")
 PRESS_S = 0.1
