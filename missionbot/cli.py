@@ -123,7 +123,16 @@ def _cmd_run(args) -> int:
     return EXIT_OK if summary["outcome"] == "completed" else EXIT_RUN_FAILED
 
 
+FILE_KEYS = {  # the top-level keys that tell each kind of file, misspelt or not
+    "mission": {"name", "waypoints", "datum", "defaults", "boundary"},
+    "robot": {"geometry", "can", "limits", "chamber", "sim", "navigation"},
+    "scenario": {"start", "gps", "imu", "wheels", "gas", "faults", "pad"},
+}
+
+
 def _kind_of(path: Path) -> str:
+    import difflib
+
     from .yamlsource import load_yaml
 
     data = load_yaml(path)
@@ -134,8 +143,14 @@ def _kind_of(path: Path) -> str:
             return "mission"
         if "geometry" in data or "can" in data:
             return "robot"
-        if data.keys() & {"start", "gps", "imu", "wheels", "gas", "faults", "pad"}:
+        if data.keys() & FILE_KEYS["scenario"]:
             return "scenario"
+        # no telling key: the kind whose keys the file's keys resemble most (`waypionts:` is a mission)
+        scores = {kind: sum(bool(difflib.get_close_matches(str(k), keys, n=1, cutoff=0.75)) for k in data)
+                  for kind, keys in FILE_KEYS.items()}
+        kind = max(scores, key=scores.get)
+        if scores[kind]:
+            return kind
     raise ConfigError(path, getattr(data, "line", 1), "(top)", "not a mission, robot, scenario or pad script file")
 
 

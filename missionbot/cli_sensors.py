@@ -69,9 +69,12 @@ def gps_watch(args) -> int:
             if isinstance(item, GpsFix):
                 record = {"time": item.utc, "talker": item.talker, "quality": int(item.quality),
                           "sats": item.satellites, "hdop": item.hdop, "lat": round(item.lat, 9),
-                          "lon": round(item.lon, 9), "x": round(item.x, 3), "y": round(item.y, 3)}
-                text = (f"{item.utc:>10} {item.talker} q={int(item.quality)} sats={item.satellites:2d} "
-                        f"hdop={item.hdop:4.1f} {item.lat:.8f} {item.lon:.8f}  x={item.x:9.3f} y={item.y:9.3f}")
+                          "lon": round(item.lon, 9), "x": round(item.x, 3), "y": round(item.y, 3),
+                          "sigma_m": round(item.sigma, 3)}
+                sats = "--" if item.satellites is None else f"{item.satellites:2d}"
+                hdop = " -- " if item.hdop is None else f"{item.hdop:4.1f}"
+                text = (f"{item.utc:>10} {item.talker} q={int(item.quality)} sats={sats} "
+                        f"hdop={hdop} {item.lat:.8f} {item.lon:.8f}  x={item.x:9.3f} y={item.y:9.3f} σ={item.sigma:.2f}")
             elif isinstance(item, GpsVelocity):
                 course = None if item.course is None else round((90.0 - math.degrees(item.course)) % 360.0, 2)
                 record = {"speed_mps": round(item.speed, 3), "course_deg": course}

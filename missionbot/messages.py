@@ -143,8 +143,8 @@ class GpsFix:
     utc: str  # receiver time of fix, hhmmss.ss
     talker: str
     quality: FixQuality
-    satellites: int
-    hdop: float
+    satellites: int | None  # None where the receiver left the field empty
+    hdop: float | None
     lat: float
     lon: float
     altitude: float | None

@@ -102,6 +102,10 @@ class WaypointSpec:
             return "y" if self.y is None else "x", "missing key"
         if geodetic and (self.lat is None or self.lon is None):
             return "lon" if self.lon is None else "lat", "missing key"
+        if geodetic and not -90.0 <= self.lat <= 90.0:
+            return "lat", "must be within -90..90 (WGS84 degrees)"
+        if geodetic and not -180.0 <= self.lon <= 180.0:
+            return "lon", "must be within -180..180 (WGS84 degrees)"
         if not 0.0 <= self.heading_deg <= 360.0:
             return "heading_deg", "must be within 0..360 (compass degrees, 0 = north, clockwise)"
         for key in ("speed_mps", "tolerance_m", "tolerance_deg"):
@@ -122,6 +126,10 @@ class BoundaryPoint:
         if (self.x is None) != (self.y is None) or (self.lat is None) != (self.lon is None) \
                 or (self.x is None) == (self.lat is None):
             return "x", "a boundary point is {x, y} or {lat, lon}"
+        if self.lat is not None and not -90.0 <= self.lat <= 90.0:
+            return "lat", "must be within -90..90 (WGS84 degrees)"
+        if self.lon is not None and not -180.0 <= self.lon <= 180.0:
+            return "lon", "must be within -180..180 (WGS84 degrees)"
         return None
 
 

@@ -5,6 +5,7 @@ Errors name ``file:line: field: message`` so a user can find the bad value at on
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import enum
 import types
 import typing
@@ -181,8 +182,10 @@ def _bind_dataclass(cls: type, data: Any, file: str | Path, field: str, line: in
     for key in data:
         if key not in fields:
             known = ", ".join(fields)
+            near = difflib.get_close_matches(str(key), list(fields), n=1, cutoff=0.6)
+            hint = f"did you mean {near[0]!r}? " if near else ""
             raise ConfigError(file, line_of(key), f"{field}.{key}" if field else str(key),
-                              f"unknown key (known: {known})")
+                              f"unknown key ({hint}known: {known})")
     values = {}
     for name, f in fields.items():
         sub = f"{field}.{name}" if field else name

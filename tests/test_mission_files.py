@@ -25,6 +25,10 @@ CASES = [
      3, "either"),
     ("name: m\nwaypoints:\n  - {id: a, heading_deg: 0}\n", "waypoints[0].x", 3, "missing position"),
     (f"name: m\ndatum: {{lat: 95.0, lon: 10.0}}\nwaypoints:\n  - {GOOD_WP}\n", "datum.lat", 2, "-90..90"),
+    ("name: m\ndatum: {lat: 59.0, lon: 10.0}\nwaypoints:\n  - {id: a, lat: 91.5, lon: 10.0, heading_deg: 0}\n",
+     "waypoints[0].lat", 4, "-90..90"),
+    ("name: m\ndatum: {lat: 59.0, lon: 10.0}\nwaypoints:\n  - {id: a, lat: 59.0, lon: 190.0, heading_deg: 0}\n",
+     "waypoints[0].lon", 4, "-180..180"),
     (f"name: m\ndefaults: {{speed_mps: -1}}\nwaypoints:\n  - {GOOD_WP}\n", "defaults.speed_mps", 2, "positive"),
     (f"name: m\ndefaults: {{speed_mps: 9}}\nwaypoints:\n  - {GOOD_WP}\n", "defaults.speed_mps", 2, "at most"),
     (f"name: m\ndefaults: {{tolerance_m: 0}}\nwaypoints:\n  - {GOOD_WP}\n", "defaults.tolerance_m", 2, "positive"),
@@ -92,3 +96,11 @@ def test_boundary_and_failure_rules_load(tmp_path):
     assert (b.retries, b.on_exhausted) == (0, "skip") and b.tasks[0].kind == "wait"
     assert mission.measure_interrupted == "continue"
     assert mission.inside(0, 0) and not mission.inside(30, 0)
+
+
+def test_a_misspelt_top_level_key_is_named_with_the_nearest_valid_one(tmp_path, capsys):
+    path = tmp_path / "typo.yaml"
+    path.write_text(f"name: m\ndefaults: {{speed_mps: 1.0}}\nwaypionts:\n  - {GOOD_WP}\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}:3: waypionts: unknown key (did you mean 'waypoints'?" in err

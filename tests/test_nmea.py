@@ -83,13 +83,33 @@ def test_chunking_does_not_change_the_result():
     ("firefly-II.log", "bad_checksum", 23),  # a checksum mismatch on every GGA
     ("hp58534a.log", "no_checksum", 13),
     ("ch-4711.log", "no_fix", 7),  # quality 0 sentences that still carry a position
-    ("saab-r4.log", "empty_fields", 12),  # quality 2 with empty satellites/HDOP
 ])
 def test_bad_sentences_are_counted(log, reason, count):
     results, counts = _decode((NMEA / log).read_bytes())
     assert counts[reason] == count
     if reason in ("bad_checksum", "no_checksum", "empty_fields"):
         assert results == []
+
+
+@needs_data
+def test_a_receiver_that_leaves_satellites_and_hdop_empty_still_gives_fixes(capsys):
+    """Saab R4: quality 2 with empty satellites, HDOP and altitude. gpsd takes its 12 fixes; so do
+    we, each with the cautious σ of DGPS at an assumed poor HDOP, and counted as such."""
+    from missionbot.cli import main
+
+    log = NMEA / "saab-r4.log"
+    results, counts = _decode(log.read_bytes())
+    assert len(results) == 12 and counts["no_hdop"] == 12 and counts["empty_fields"] == 0
+    _, by_time = _gpsd_positions(log.with_name(log.name + ".chk"))
+    for _, fix in results:
+        assert fix.satellites is None and fix.hdop is None and fix.quality is FixQuality.DGPS
+        assert any(abs(fix.lat - lat) <= 1e-7 and abs(fix.lon - lon) <= 1e-7 for lat, lon in by_time[fix.utc[:6]])
+    assert fix_sigma(FixQuality.DGPS, None) > fix_sigma(FixQuality.DGPS, 1.0) * 4
+    assert main(["gps", "watch", str(log), "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    fixes = [line for line in lines if "quality" in line]
+    assert len(fixes) == 12 and fixes[0]["sats"] is None and fixes[0]["sigma_m"] == 2.5
+    assert lines[-1]["summary"]["accepted"] == 12 and lines[-1]["summary"]["no_hdop"] == 12
 
 
 @needs_data

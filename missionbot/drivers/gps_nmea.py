@@ -26,10 +26,11 @@ UERE = {
     FixQuality.RTK_FIXED: 0.015, FixQuality.DEAD_RECKONING: 5.0,
 }
 MIN_SIGMA = 0.01
+CAUTIOUS_HDOP = 5.0  # assumed where a receiver leaves HDOP empty: a poor sky, not a good one
 
 
-def fix_sigma(quality: FixQuality, hdop: float) -> float:
-    return max(MIN_SIGMA, UERE.get(quality, 5.0) * max(hdop, 0.5))
+def fix_sigma(quality: FixQuality, hdop: float | None) -> float:
+    return max(MIN_SIGMA, UERE.get(quality, 5.0) * max(CAUTIOUS_HDOP if hdop is None else hdop, 0.5))
 
 
 def open_port(device: str, baudrate: int = 115200) -> serial.SerialBase:

@@ -73,8 +73,8 @@ class ParsedGga:
     utc: str
     talker: str
     quality: FixQuality
-    satellites: int
-    hdop: float
+    satellites: int | None  # None: the receiver left it empty
+    hdop: float | None
     lat: float
     lon: float
     altitude: float | None
@@ -84,6 +84,19 @@ class ParsedGga:
 class ParsedVelocity:
     speed_knots: float
     course_deg: float | None
+
+
+_BAD = object()
+
+
+def _optional(text, kind):
+    """A field's value, None where it is empty, _BAD where it is not a number."""
+    if text in (None, ""):
+        return None
+    try:
+        return kind(text)
+    except (TypeError, ValueError):
+        return _BAD
 
 
 class NmeaParser:
@@ -133,16 +146,17 @@ class NmeaParser:
         if not (msg.lat and msg.lon and msg.lat_dir in ("N", "S") and msg.lon_dir in ("E", "W")):
             self.counts["empty_fields"] += 1
             return None
-        try:
-            hdop = float(msg.horizontal_dil)
-            satellites = int(msg.num_sats)
-        except (TypeError, ValueError):
-            self.counts["empty_fields"] += 1
+        hdop = _optional(msg.horizontal_dil, float)
+        satellites = _optional(msg.num_sats, int)
+        if hdop is _BAD or satellites is _BAD:
+            self.counts["parse_error"] += 1
             return None
-        if satellites <= 0:
+        if hdop is None or satellites is None:  # a real receiver (Saab R4) leaves them empty: a fix
+            self.counts["no_hdop" if hdop is None else "no_satellites_field"] += 1  # with a cautious σ
+        if satellites is not None and satellites <= 0:
             self.counts["no_satellites"] += 1
             return None
-        if not 0.0 < hdop <= self.max_hdop:
+        if hdop is not None and not 0.0 < hdop <= self.max_hdop:
             self.counts["high_hdop"] += 1
             return None
         try:
