@@ -139,3 +139,35 @@ def test_gps_jump_near_the_goal_neither_ends_nor_diverges(robot):
     assert result.status == "success"
     assert result.true_error_m <= 0.05 and result.true_error_deg <= 2.0
     assert result.path_m < 20.0  # no detour, no divergence
+
+
+def test_parking_settles_only_when_every_estimate_of_the_window_is_inside():
+    """An estimate 30 cm off for most of the settle window, then inside for one tick, is no arrival."""
+    import math
+
+    from missionbot.behaviors.base import Goal, Status
+    from missionbot.behaviors.park import PrecisionPark
+    from missionbot.behaviors.goto import motion_limits
+    from missionbot.config import load_robot
+    from missionbot.messages import Pose
+
+    goal = Goal(Pose(5.0, 0.0, 0.0), 0.05, math.radians(2.0), 1.0)
+    park = PrecisionPark(goal, motion_limits(load_robot()))
+    park.start(0.0, Pose(5.0, 0.0, 0.0))
+    park._enter("settle", 0.0)
+    t, status = 0.0, None
+    while t < 0.95:
+        t += 0.05
+        status = park.tick(t, Pose(5.3, 0.0, 0.0)).status
+    status = park.tick(1.05, Pose(5.0, 0.0, 0.0)).status
+    assert status is not Status.SUCCESS
+    # inside for a whole window: it succeeds; a window in which localisation was in doubt starts again
+    park = PrecisionPark(goal, motion_limits(load_robot()))
+    park.start(0.0, Pose(5.0, 0.0, 0.0))
+    park._enter("settle", 0.0)
+    statuses = []
+    for k in range(1, 40):
+        park.trusted = not 5 <= k <= 10
+        statuses.append(park.tick(k * 0.05, Pose(5.01, 0.0, 0.0)).status)
+    first = statuses.index(Status.SUCCESS) + 1
+    assert first * 0.05 >= 0.5 + 1.0 - 1e-9  # a full settle window after trust came back

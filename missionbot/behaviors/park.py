@@ -3,8 +3,10 @@
 It never trusts "the distance is still decreasing": the approach runs along the goal's heading
 line and ends at the finish line through the goal (the along-track coordinate reaching zero);
 then a small rotation on the spot brings the heading within tolerance; then the robot stands
-while the estimate must stay inside both tolerances for the settle time. Outside them, it backs
-off along the line and approaches again (a bounded number of times)."""
+while the estimate must stay inside both tolerances for the whole settle time — every estimate
+of the window, not the last one — and the localisation must be trusted throughout (a window in
+which it was not starts again). Outside them, it backs off along the line and approaches again
+(a bounded number of times)."""
 from __future__ import annotations
 
 import logging
@@ -53,6 +55,8 @@ class PrecisionPark:
         self.rotated_on_spot = 0.0  # rad turned while standing (final alignment)
         self._stager: GracefulApproach | None = None
         self._stagings = 0
+        self._settle_worst = (0.0, 0.0)  # the largest distance and |heading| error of this settle window
+        self.trusted = True  # set by the caller each tick: the localisation is consistent
 
     def start(self, now: float, pose: Pose, previous: DriveCommand = DriveCommand.stop()) -> None:
         self._start_t = self._phase_t = self._last_t = now
@@ -96,6 +100,7 @@ class PrecisionPark:
     def _enter(self, phase: str, now: float) -> None:
         logger.debug("park: %s -> %s", self.phase, phase)
         self.phase, self._phase_t = phase, now
+        self._settle_worst = (0.0, 0.0)
 
     def errors(self, pose: Pose) -> tuple[float, float]:
         return (math.hypot(pose.x - self.goal.pose.x, pose.y - self.goal.pose.y),
@@ -141,9 +146,15 @@ class PrecisionPark:
 
     def _settle(self, now: float, pose: Pose, dt: float) -> Output:
         distance, heading = self.errors(pose)
+        if not self.trusted:  # the estimate itself is in doubt: this window proves nothing
+            self._enter("settle", now)
+            return self._out(Status.RUNNING, DriveCommand.stop(), dt)
+        worst = self._settle_worst = (max(self._settle_worst[0], distance),
+                                      max(self._settle_worst[1], abs(heading)))
         if now - self._phase_t < self.cfg.settle_s:
             return self._out(Status.RUNNING, DriveCommand.stop(), dt)
-        if distance <= self.goal.tolerance_m and abs(heading) <= self.goal.tolerance_rad:
+        distance, heading = worst
+        if distance <= self.goal.tolerance_m and heading <= self.goal.tolerance_rad:
             return self._out(Status.SUCCESS, DriveCommand.stop(), dt)
         if distance <= self.goal.tolerance_m:
             self._enter("align", now)  # only the heading drifted (e.g. the estimate settled)
