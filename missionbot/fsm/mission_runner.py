@@ -14,7 +14,7 @@ from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
 from ..behaviors.base import Goal, Status
 from ..behaviors.chamber import ChamberMove, Measurement
-from ..behaviors.measure import UNITS, FluxResult, Sample, compute_flux, sample_of
+from ..behaviors.measure import Sample, compute_flux, sample_of
 from ..behaviors.graceful import MotionLimits
 from ..behaviors.park import PrecisionPark
 from ..config import RobotConfig
@@ -22,44 +22,13 @@ from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
+from .results import WaypointResult, earlier_results
 
 logger = logging.getLogger(__name__)
 
 MOTION = (m.NAVIGATE, m.PARK)
 CHAMBER_MAY_BE_DOWN = (m.LOWER, m.MEASURE, m.RAISE)
 GAS_SILENT = "gas analyzer silent"  # the hold reason while the analyzer gives no healthy record
-
-
-@dataclass
-class WaypointResult:
-    id: str
-    arrived: bool = False
-    measured: bool = False
-    time_s: float | None = None
-    park_error_est_m: float | None = None
-    park_error_est_deg: float | None = None
-    park_error_true_m: float | None = None
-    park_error_true_deg: float | None = None
-    attempts: int = 0
-    flags: list = field(default_factory=list)
-    flux: dict | None = None  # value, se, method, n, units, true (simulation), flags, curve
-
-    def as_json(self) -> dict:
-        out = dict(vars(self))
-        for key, value in out.items():
-            if isinstance(value, float):
-                out[key] = round(value, 4)
-        return out
-
-    def take_flux(self, result: FluxResult, true_flux: float | None) -> None:
-        def rounded(value):
-            return None if value is None else round(value, 4)
-
-        self.flux = {"value": rounded(result.value), "se": rounded(result.se), "method": result.method,
-                     "n": result.n, "units": UNITS, "r": rounded(result.r), "flags": list(result.flags),
-                     "curve": result.curve} | ({"error": result.error} if result.error else {}) | \
-                    ({} if true_flux is None else {"true": round(true_flux, 4)})
-        self.flags = sorted(set(self.flags) | set(result.flags))
 
 
 @dataclass
@@ -129,19 +98,25 @@ class MissionRunner:
         return self.chamber.state == "up"
 
     def _restore(self, p: Progress) -> None:
-        """A restart: the interrupted phase is taken as paused; the chamber state is not known."""
+        """A restart: the interrupted phase is taken as paused (a pause's own phase, as it was
+        paused from); the chamber state is not known. What earlier runs did is carried over."""
         self.index, self.task_index, self.attempt = p.waypoint_index, p.task_index, p.attempt
         self.measure_done_s = p.measure_done_s
         for result in self.results[:self.index]:
             result.arrived = True
+        earlier_results(self.results, self.journal.measurements_of_runs(
+            self.mission.name, self.journal.run_chain(p.run_id)))
         if p.phase in (m.DONE, m.ABORTED, m.FAILED) or self.index >= len(self.mission.waypoints):
             self.index = len(self.mission.waypoints)
             return
-        self.paused_phase = p.phase if p.phase not in (m.PAUSED, m.RESUMING, m.READY) else m.NAVIGATE
+        phase = p.paused_from if p.phase in (m.PAUSED, m.RESUMING) else p.phase
+        self.paused_phase = phase if phase not in (None, m.PAUSED, m.RESUMING, m.READY) else m.NAVIGATE
         interrupted = self.journal.open_measurement_of(self.mission.name, self.waypoint.id)
-        if interrupted is not None:
+        if interrupted is not None:  # killed while measuring: closed now, at the time it had measured
             measurement_id, self.measure_done_s = interrupted
-            self.journal.close_measurement(measurement_id, self.now, self.measure_done_s, "interrupted", "unknown")
+            with self.journal.transaction():
+                self.journal.close_measurement(measurement_id, None, self.measure_done_s, "interrupted", "unknown")
+                self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart")))
         self.machine.machine.set_state(m.PAUSED)
         self.pause_reason = "restart"
 
@@ -149,7 +124,8 @@ class MissionRunner:
         """Write progress first, then move the machine: a kill between the two resumes at ``phase``."""
         self.journal.save_progress(Progress(
             self.mission.name, self.run_id, self.index, self.waypoint.id if self.index < len(self.mission.waypoints)
-            else None, phase, self.task_index, self.attempt, self.chamber.state, self.measure_done_s))
+            else None, phase, self.task_index, self.attempt, self.chamber.state, self.measure_done_s,
+            self.paused_phase if phase in (m.PAUSED, m.RESUMING) else None))
         self.transitions.append(Transition(self.now, "mission", self.state, phase, cause))
 
     def _fire(self, trigger: str, dest: str, cause: str) -> None:

@@ -31,6 +31,7 @@ CREATE TABLE IF NOT EXISTS samples (
 CREATE INDEX IF NOT EXISTS samples_of ON samples (measurement_id);
 """
 # columns added after the first release: added to an older journal when it is opened
+PROGRESS_COLUMNS = {"paused_from": "TEXT"}
 FLUX_COLUMNS = {"closure_t": "REAL", "gas": "TEXT", "flux": "REAL", "flux_se": "REAL", "flux_method": "TEXT",
                 "flux_n": "INTEGER", "flux_r": "REAL", "flags": "TEXT", "true_flux": "REAL"}
 
@@ -63,6 +64,7 @@ class Progress:
     attempt: int
     chamber: str  # up | down | unknown
     measure_done_s: float = 0.0
+    paused_from: str | None = None  # the phase a pause (or a resume under way) interrupted
 
 
 class Journal:
@@ -73,10 +75,11 @@ class Journal:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=FULL")
         self.db.executescript(SCHEMA)
-        have = {row[1] for row in self.db.execute("PRAGMA table_info(measurements)")}
-        for name, kind in FLUX_COLUMNS.items():
-            if name not in have:
-                self.db.execute(f"ALTER TABLE measurements ADD COLUMN {name} {kind}")
+        for table, columns in (("measurements", FLUX_COLUMNS), ("progress", PROGRESS_COLUMNS)):
+            have = {row[1] for row in self.db.execute(f"PRAGMA table_info({table})")}
+            for name, kind in columns.items():
+                if name not in have:
+                    self.db.execute(f"ALTER TABLE {table} ADD COLUMN {name} {kind}")
 
     def close(self) -> None:
         self.db.close()
@@ -93,18 +96,21 @@ class Journal:
     # -- progress -----------------------------------------------------------------------------
     def load_progress(self, mission: str) -> Progress | None:
         row = self.db.execute("SELECT mission, run_id, waypoint_index, waypoint_id, phase, task_index, attempt, "
-                              "chamber, measure_done_s FROM progress WHERE mission = ?", (mission,)).fetchone()
+                              "chamber, measure_done_s, paused_from FROM progress WHERE mission = ?",
+                              (mission,)).fetchone()
         return Progress(*row) if row else None
 
     def save_progress(self, p: Progress) -> None:
         self.db.execute(
             "INSERT INTO progress (mission, run_id, waypoint_index, waypoint_id, phase, task_index, attempt, chamber, "
-            "measure_done_s, updated_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(mission) DO UPDATE SET "
+            "measure_done_s, paused_from, updated_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+            "ON CONFLICT(mission) DO UPDATE SET "
             "run_id = excluded.run_id, waypoint_index = excluded.waypoint_index, waypoint_id = excluded.waypoint_id, "
             "phase = excluded.phase, task_index = excluded.task_index, attempt = excluded.attempt, "
-            "chamber = excluded.chamber, measure_done_s = excluded.measure_done_s, updated_utc = excluded.updated_utc",
+            "chamber = excluded.chamber, measure_done_s = excluded.measure_done_s, "
+            "paused_from = excluded.paused_from, updated_utc = excluded.updated_utc",
             (p.mission, p.run_id, p.waypoint_index, p.waypoint_id, p.phase, p.task_index, p.attempt, p.chamber,
-             p.measure_done_s, utc_now()))
+             p.measure_done_s, p.paused_from, utc_now()))
 
     def clear_progress(self, mission: str) -> None:
         self.db.execute("DELETE FROM progress WHERE mission = ?", (mission,))
@@ -148,6 +154,18 @@ class Journal:
                           chamber: str = "down") -> None:
         self.db.execute("UPDATE measurements SET end_t = ?, end_utc = ?, measured_s = ?, status = ?, chamber = ? "
                         "WHERE id = ?", (t, utc_now(), measured_s, status, chamber, measurement_id))
+
+    def run_chain(self, run_id: int) -> list[int]:
+        """A run and the runs it resumed, back to the first."""
+        chain = []
+        while run_id is not None and run_id not in chain:
+            chain.append(run_id)
+            row = self.db.execute("SELECT resumed_from FROM runs WHERE id = ?", (run_id,)).fetchone()
+            run_id = row[0] if row else None
+        return chain
+
+    def measurements_of_runs(self, mission: str, run_ids: list[int]) -> list[dict]:
+        return [r for r in self.measurements(mission) if r["run_id"] in set(run_ids)]
 
     def measurements(self, mission: str | None = None) -> list[dict]:
         query = "SELECT * FROM measurements" + (" WHERE mission = ?" if mission else "") + " ORDER BY id"
