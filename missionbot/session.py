@@ -17,6 +17,7 @@ from .drivers.licor import GasAnalyzer
 from .drivers.imu_3dmgx3 import CMD_EULER, CMD_EULER_RATES, Imu3dmGx3, ImuMounting
 from .estimation.geodesy import LocalFrame
 from .estimation.localiser import Localiser
+from .messages import Side
 from .runtime import Runtime
 from .scenario import Scenario
 
@@ -140,6 +141,7 @@ def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None
     mounting = ImuMounting(math.radians(robot.imu.yaw_offset_deg), math.radians(robot.imu.declination_deg))
     imu = Imu3dmGx3(imu_port, mounting, CMD_EULER if robot.imu.mode == "euler" else CMD_EULER_RATES)
     imu.start()
-    session.localiser = Localiser(robot, gps, imu, session.drive,
+    nodes = session.drive.nodes
+    session.localiser = Localiser(robot, gps, imu, lambda: (nodes[Side.LEFT].feedback, nodes[Side.RIGHT].feedback),
                                   truth=(lambda: sim.true_pose) if sim is not None else None)
     session.closers.append(imu.stop)

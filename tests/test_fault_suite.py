@@ -227,3 +227,23 @@ def test_can_garbage(tmp_path):
     (_, sent0, received0, _), (_, sent, received, garbage) = counts[0], counts[-1]
     assert garbage >= 200 * 29  # the garbage was there
     assert received - received0 == (sent - sent0) + garbage  # and not one real frame was lost to it
+
+
+def test_feedback_loss(tmp_path):
+    summary = run_scenario(tmp_path, "feedback-loss")
+    nothing_lost(summary)
+    assert any(f["kind"] == "feedback_loss" and f["source"] == "left" for f in summary["faults"])
+    # the same run without the fault: the heading stays within twice its error
+    import dataclasses
+
+    robot = load_robot()
+    scenario = load_scenario(SCENARIOS / "feedback-loss.yaml")
+    calm = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot,
+                       RunOptions(db=str(tmp_path / "calm.db"), scenario=dataclasses.replace(scenario, faults=[]),
+                                  pad_script=load_pad_script(scenario.pad, robot.pad), max_sim_s=200.0, record=False))
+    assert calm["outcome"] == "completed"
+    assert summary["estimator"]["heading_rmse_deg"] <= 2.0 * calm["estimator"]["heading_rmse_deg"], \
+        (summary["estimator"], calm["estimator"])
+    # and the position too: the filter knew its speed was unobserved, so it took the fixes that told it
+    assert summary["estimator"]["position_rmse_m"] <= 2.0 * calm["estimator"]["position_rmse_m"]
+    assert summary["estimator"]["gps_rejected"] <= calm["estimator"]["gps_rejected"] + 3

@@ -31,6 +31,8 @@ GPS_STEP_SIGMA = {FixQuality.STANDALONE: 0.5, FixQuality.DGPS: 0.2, FixQuality.P
 STEP_GATE_SIGMAS = 5.0
 N = 11
 CHI2_1DOF = 10.83  # 99.9 %
+UNOBSERVED_ACCEL = 0.8  # m/s²: how fast the speed can change when no wheel says what it is
+UNOBSERVED_YAW_ACCEL = 1.5  # rad/s²
 CHI2_2DOF = 13.82
 
 
@@ -66,6 +68,7 @@ class EstimatorConfig:
     shift_accept_after_quality_change_s: float = 1.5
     max_position_sigma: float = 0.5  # health: beyond this, localisation is not good enough
     max_gps_age_s: float = 3.0
+    max_fix_lag_s: float = 1.0  # a fix older than this when it reaches the filter is not used
 
 
 @dataclass
@@ -76,6 +79,7 @@ class EstimatorHealth:
     time_since_gps: float = float("inf")
     gps_accepted: int = 0
     gps_rejected: int = 0
+    gps_stale: int = 0
     compass_accepted: int = 0
     compass_rejected: int = 0
     shifts_accepted: int = 0
@@ -272,12 +276,22 @@ class PoseEstimator:
         if len(z):
             self._update(z, H, hx, R, None, angle_rows=angles)
 
+    def motion_unobserved(self, dt: float) -> None:
+        """No fresh wheel odometry this tick: the speed is not known, so its variance grows as a
+        vehicle's can (its acceleration limit), not by the small random walk odometry keeps in check."""
+        if self.initialised:
+            self.kf.P[IV, IV] = min(self.kf.P[IV, IV] + (UNOBSERVED_ACCEL * dt) ** 2 * 25.0, 4.0)
+            self.kf.P[IW, IW] = min(self.kf.P[IW, IW] + (UNOBSERVED_YAW_ACCEL * dt) ** 2 * 25.0, 4.0)
+
     def update_gps(self, fix: GpsFix) -> bool:
         if not self.initialised:
             self._initialise(fix)
             self.health.gps_accepted += 1
             return True
         self.predict(fix.t)  # no-op when the fix is older than the filter
+        if self.t - fix.t > self.cfg.max_fix_lag_s:  # it waited somewhere (a serial buffer, a stall)
+            self.health.gps_stale += 1
+            return False
         if fix.quality != self._last_quality:
             self._quality_changed_at = fix.t
             self._last_quality = fix.quality
@@ -302,7 +316,10 @@ class PoseEstimator:
         correlation = GPS_CORRELATION_S.get(fix.quality, 30.0)
         R = gate_R * (1.0 + 2.0 * correlation / max(interval, 0.05))
         innovation = z - hx
-        step_limit = STEP_GATE_SIGMAS * GPS_STEP_SIGMA.get(fix.quality, 1.0) + 0.05 * lag
+        # a jump is a step the motion cannot explain: with the speed itself uncertain (no odometry)
+        # a step may be the robot's own motion
+        motion = 3.0 * math.sqrt(max(0.0, float(self.kf.P[IV, IV]))) * max(interval, 0.05)
+        step_limit = STEP_GATE_SIGMAS * GPS_STEP_SIGMA.get(fix.quality, 1.0) + 0.05 * lag + motion
         jumped = (self._last_innovation is not None and fix.quality == self._last_accepted_quality
                   and float(np.hypot(*(innovation - self._last_innovation)[:, 0])) > step_limit)
         ok = False

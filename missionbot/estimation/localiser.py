@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..config import RobotConfig
-from ..messages import GpsFix, GpsVelocity, ImuReading, Side, wrap_angle
+from ..messages import GpsFix, GpsVelocity, ImuReading, wrap_angle
 from .ekf import EstimatorConfig, PoseEstimator
 from .odometry import odometry
 
@@ -48,13 +48,16 @@ class TruthScore:
 
 
 class Localiser:
-    def __init__(self, robot: RobotConfig, gps, imu, drive, keep_log: bool = True,
+    def __init__(self, robot: RobotConfig, gps, imu, wheels, keep_log: bool = True,
                  learn_compass_offset: bool = True, truth=None):
-        """``truth()``: the true pose, where it is known (a simulated run), for the score."""
+        """``wheels()``: the latest (left, right) WheelFeedback, each stamped when it arrived (or
+        None); ``truth()``: the true pose, where it is known (a simulated run), for the score."""
         self.robot = robot
         self.gps = gps
         self.imu = imu
-        self.drive = drive
+        self.wheels = wheels
+        self.feedback_timeout_s = robot.can.feedback_timeout_ms / 1000.0
+        self.stale_odometry_ticks = 0  # ticks without a fresh reading from both wheels
         lever = tuple(robot.gps.lever_arm_m)
         self.ekf = PoseEstimator(EstimatorConfig(lever_arm=lever, learn_compass_offset=learn_compass_offset))
         self.log = LocaliserLog() if keep_log else None
@@ -71,9 +74,13 @@ class Localiser:
             last = readings[-1]
             imu = self.last_imu = ImuReading(now, last.roll, last.pitch, last.yaw, last.roll_rate, last.pitch_rate,
                                              rate, last.device_time)
-        left = self.drive.nodes[Side.LEFT].feedback
-        right = self.drive.nodes[Side.RIGHT].feedback
-        odo = odometry(left, right, self.robot.geometry, t=now) if left is not None and right is not None else None
+        left, right = self.wheels()
+        odo = None
+        if self._fresh(left, now) and self._fresh(right, now):
+            odo = odometry(left, right, self.robot.geometry, t=now)
+        else:  # one wheel's last word is old: no odometry at all (a stale wheel would read as a turn),
+            self.stale_odometry_ticks += 1  # and the filter is told its speed is now unobserved
+            self.ekf.motion_unobserved(now - self.now if self.now else 0.0)
         if odo is not None or imu is not None:
             self.ekf.update_motion(odo, imu)
         for item in self.gps.poll(now) if self.gps is not None else []:
@@ -89,6 +96,9 @@ class Localiser:
         self.now = now
         if self.truth is not None and self.ekf.initialised:
             self.score.add(self.ekf.pose, self.truth())
+
+    def _fresh(self, reading, now: float) -> bool:
+        return reading is not None and now - reading.t <= self.feedback_timeout_s
 
     @property
     def imu_age(self) -> float:

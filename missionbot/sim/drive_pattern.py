@@ -50,7 +50,7 @@ def run_pattern(robot: RobotConfig, scenario: Scenario, seconds: float, *, seed:
     if not learn_compass_offset:
         from ..estimation.localiser import Localiser
 
-        s.localiser = Localiser(robot, s.localiser.gps, s.localiser.imu, s.drive, learn_compass_offset=False)
+        s.localiser = Localiser(robot, s.localiser.gps, s.localiser.imu, s.localiser.wheels, learn_compass_offset=False)
     localiser, sim = s.localiser, s.sim
     s.drive.bring_up(0.0)
 

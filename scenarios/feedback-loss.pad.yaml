@@ -1,0 +1,2 @@
+- {at_s: 7.0, press: start}
+- {at_s: 7.5, press: a}
