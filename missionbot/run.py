@@ -86,6 +86,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     pad = _open_pad(robot, opts, session)
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
+    executive.accept_gps_hook = localiser.ekf.accept_gps_solution
     recorder = None
     if opts.record:
         try:
@@ -110,7 +111,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         if gas is not None:
             runner.on_gas(gas.poll(now))
         inputs = ExecutiveInputs(ekf.pose if ekf.initialised else None, localiser.healthy, drive.healthy,
-                                 list(drive.new_faults), gas is None or gas.healthy(now))
+                                 list(drive.new_faults), gas is None or gas.healthy(now), localiser.consistent,
+                                 ekf.health.position_sigma if ekf.initialised else None)
         drive.new_faults.clear()
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
@@ -133,6 +135,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
             "drive_notes": list(drive.notes),
+            "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
                         "imu": dict(localiser.imu.counts) if localiser.imu else None,
                         "gas": dict(gas.counts) if gas is not None else None},

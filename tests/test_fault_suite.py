@@ -247,3 +247,39 @@ def test_feedback_loss(tmp_path):
     # and the position too: the filter knew its speed was unobserved, so it took the fixes that told it
     assert summary["estimator"]["position_rmse_m"] <= 2.0 * calm["estimator"]["position_rmse_m"]
     assert summary["estimator"]["gps_rejected"] <= calm["estimator"]["gps_rejected"] + 3
+
+
+def _kinds(summary):
+    return [e["kind"] for e in summary["events"]]
+
+
+def _unflagged_misplaced(summary, limit_m=0.10):
+    return [w["id"] for w in summary["waypoints"] if w["measured"] and w["park_error_true_m"] > limit_m
+            and not set(w["flags"]) & {"gps_inconsistent", "gps_operator_shift", "low_accuracy"}]
+
+
+def test_gps_step_lasting(tmp_path):
+    summary = run_scenario(tmp_path, "gps-step-lasting", max_sim_s=400.0)
+    nothing_lost(summary)
+    kinds = _kinds(summary)
+    assert "gps_inconsistent" in kinds and "gps_consistent" in kinds and "shift_accepted" not in kinds
+    hold = next(e for e in summary["events"] if e["kind"] == "hold")
+    assert "inconsistent" in hold["text"] and 5.0 <= hold["t_s"] <= 7.0
+    assert not _unflagged_misplaced(summary)
+
+
+def test_gps_step_measuring(tmp_path):
+    summary = run_scenario(tmp_path, "gps-step-measuring", max_sim_s=400.0)
+    nothing_lost(summary)
+    plot1 = summary["waypoints"][0]
+    assert "gps_inconsistent" in plot1["flags"] and plot1["park_error_true_m"] <= 0.05  # measured where it is
+    assert not _unflagged_misplaced(summary)
+
+
+def test_gps_step_accepted(tmp_path):
+    summary = run_scenario(tmp_path, "gps-step-accepted", max_sim_s=400.0)
+    assert summary["outcome"] == "completed"
+    assert "operator_accepted_gps" in _kinds(summary) and "shift_accepted" in _kinds(summary)
+    # the GPS is wrong by 1.2 m in truth: every plot measured after says the operator moved the estimate
+    assert all("gps_operator_shift" in w["flags"] for w in summary["waypoints"])
+    assert not _unflagged_misplaced(summary)

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from ..messages import FixQuality, GpsFix, GpsVelocity, ImuReading, Pose, wrap_angle as wrap
+from .integrity import Event, GpsIntegrity, HealthLevel, HeadingIntegrity
 from .odometry import OdometryReading
 
 logger = logging.getLogger(__name__)
@@ -64,10 +65,11 @@ class EstimatorConfig:
     course_sigma_floor: float = math.radians(2.0)
     course_min_speed: float = 0.4  # m/s
     course_max_yaw_rate: float = 0.1  # rad/s: course is the heading only while driving straight
-    shift_accept_s: float = 5.0  # a lasting GPS shift is accepted after this long
-    shift_accept_after_quality_change_s: float = 1.5
-    max_position_sigma: float = 0.5  # health: beyond this, localisation is not good enough
+    shift_accept_s: float = 5.0  # a fix-quality change this recent explains a lasting shift...
+    shift_accept_after_quality_change_s: float = 1.5  # ...which is accepted after this long
     max_gps_age_s: float = 3.0
+    course_agrees_rad: float = math.radians(10.0)  # compass and GPS course this close: the compass is right
+    compass_alone_after_s: float = 10.0  # in doubt this long with no course to check it: the compass alone
     max_fix_lag_s: float = 1.0  # a fix older than this when it reaches the filter is not used
 
 
@@ -83,13 +85,9 @@ class EstimatorHealth:
     compass_accepted: int = 0
     compass_rejected: int = 0
     shifts_accepted: int = 0
+    consistent: bool = True  # GPS and dead reckoning agree (no unexplained step)
+    heading_ok: bool = True  # the compass is not being rejected without a break
     healthy: bool = False
-
-
-@dataclass
-class _RejectRun:
-    start: float
-    innovations: list = field(default_factory=list)
 
 
 class PoseEstimator:
@@ -103,7 +101,11 @@ class PoseEstimator:
         self._last_gps_t: float | None = None
         self._last_quality: FixQuality | None = None
         self._quality_changed_at = -1e9
-        self._reject_run: _RejectRun | None = None
+        self.events: list[Event] = []
+        self.gps_integrity = GpsIntegrity(self.events)
+        self.heading = HeadingIntegrity(self.events)
+        self._level = HealthLevel()
+        self._last_course: tuple[float, float] | None = None  # (t, ENU course) of the last usable course
         self._last_fix_t: float | None = None
         self._last_innovation: np.ndarray | None = None
         self._last_accepted_quality: FixQuality | None = None
@@ -249,8 +251,10 @@ class PoseEstimator:
                 r.append(self.cfg.compass_sigma ** 2)
                 angles = (n,)
                 self.health.compass_accepted += 1
+                self.heading.compass(reading.t, True)
             else:
                 self.health.compass_rejected += 1
+                self.heading.compass(reading.t, False)
         n = len(z)
         return H[:n], np.array(z).reshape(n, 1), np.array(hx).reshape(n, 1), np.diag(r), angles
 
@@ -275,6 +279,30 @@ class PoseEstimator:
         H, z, hx, R, angles = self._motion_rows(odo, reading)
         if len(z):
             self._update(z, H, hx, R, None, angle_rows=angles)
+        if reading is not None and self.heading.in_doubt(reading.t):
+            self._reinitialise_heading(reading)
+
+    def _reinitialise_heading(self, reading: ImuReading) -> None:
+        """Every compass reading rejected for a while: the filter's heading has gone wrong, not the
+        compass — if the compass (with its learned offset) agrees with the GPS course, or when
+        there has been no course to ask for long enough, the heading starts again from it."""
+        yaw = wrap(reading.yaw - self.compass_offset(reading.yaw))
+        since = self.heading.rejected_since
+        course = self._last_course
+        if course is not None and reading.t - course[0] <= 2.0:
+            if abs(wrap(yaw - course[1])) > self.cfg.course_agrees_rad:
+                return  # the compass disagrees with the track too: wait (it may be disturbed)
+            how, sigma = f"it agrees with the GPS course within {math.degrees(abs(wrap(yaw - course[1]))):.1f}°", 3.0
+        elif reading.t - since >= self.cfg.compass_alone_after_s:
+            how, sigma = "no GPS course to check it against", 10.0
+        else:
+            return
+        self.kf.x[IYAW, 0] = yaw
+        P = self.kf.P
+        P[IYAW, :] = 0.0
+        P[:, IYAW] = 0.0
+        P[IYAW, IYAW] = math.radians(sigma) ** 2
+        self.heading.reinitialised(reading.t, how)
 
     def motion_unobserved(self, dt: float) -> None:
         """No fresh wheel odometry this tick: the speed is not known, so its variance grows as a
@@ -328,7 +356,7 @@ class PoseEstimator:
         if ok:
             self._last_innovation = innovation
             self._last_accepted_quality = fix.quality
-            self._reject_run = None
+            self.gps_integrity.accepted(fix.t)
             self._last_gps_t = fix.t
             self.health.gps_accepted += 1
             return True
@@ -337,30 +365,39 @@ class PoseEstimator:
         return False
 
     def _consider_shift(self, fix: GpsFix, innovation: np.ndarray) -> None:
-        """A shift that lasts (and agrees with itself) is the new truth: after a bounded time the
-        position is re-anchored on the GPS. A short jump never gets that far."""
-        run = self._reject_run
-        if run is None:
-            run = self._reject_run = _RejectRun(fix.t)
-        run.innovations.append(innovation[:, 0].copy())
-        recent_change = fix.t - self._quality_changed_at < self.cfg.shift_accept_s
-        wait = self.cfg.shift_accept_after_quality_change_s if recent_change else self.cfg.shift_accept_s
-        if fix.t - run.start < wait or len(run.innovations) < 3:
+        """Rejected fixes that agree with each other: after a fix-quality change (RTK lost or
+        regained, DGPS) the new solution is accepted in bounded time; without one it is a step
+        the motion does not show, and localisation is inconsistent until GPS and dead reckoning
+        agree again or the operator accepts the GPS (``accept_gps_solution``). Never by itself."""
+        integrity = self.gps_integrity
+        shift = integrity.rejected(fix.t, innovation[:, 0], fix.sigma)
+        if shift is None:
             return
-        tail = np.array(run.innovations[-5:])
-        spread = float(np.max(np.std(tail, axis=0)))
-        if spread > 3.0 * max(fix.sigma, 0.05):
-            return  # the fixes disagree with each other too: keep waiting
-        shift = tail.mean(axis=0)
+        if fix.t - self._quality_changed_at < self.cfg.shift_accept_s:
+            if fix.t - integrity.episode.start >= self.cfg.shift_accept_after_quality_change_s:
+                self._apply_shift(fix.t, shift, fix.sigma, f"the fix quality changed to {fix.quality.name}")
+        else:
+            integrity.declare_step(fix.t, shift)
+
+    def _apply_shift(self, t: float, shift, sigma: float, why: str) -> None:
         self.kf.x[IX, 0] += shift[0]
         self.kf.x[IY, 0] += shift[1]
-        self.kf.P[IX, IX] += fix.sigma ** 2 + spread ** 2
-        self.kf.P[IY, IY] += fix.sigma ** 2 + spread ** 2
-        self._reject_run = None
+        self.kf.P[IX, IX] += sigma ** 2
+        self.kf.P[IY, IY] += sigma ** 2
         self._last_innovation = None
-        self._last_gps_t = fix.t
+        self._last_gps_t = t
         self.health.shifts_accepted += 1
-        logger.info("GPS shift of %.2f m accepted after %.1f s", float(np.hypot(*shift)), fix.t - run.start)
+        self.gps_integrity.shifted(t, np.asarray(shift), why)
+        logger.info("GPS shift of %.2f m accepted (%s)", float(np.hypot(*shift)), why)
+
+    def accept_gps_solution(self, t: float) -> bool:
+        """The operator's decision: the GPS is right and dead reckoning is not (a moved base
+        station, a re-surveyed field). False when there is no step to accept."""
+        shift = self.gps_integrity.pending_shift
+        if shift is None:
+            return False
+        self._apply_shift(t, shift, 0.05, "accepted by the operator")
+        return True
 
     def update_course(self, velocity: GpsVelocity) -> None:
         if not self.initialised or velocity.course is None:
@@ -369,6 +406,7 @@ class PoseEstimator:
         if abs(v) < self.cfg.course_min_speed or abs(w) > self.cfg.course_max_yaw_rate:
             return
         self.predict(velocity.t)
+        self._last_course = (velocity.t, velocity.course if v >= 0 else wrap(velocity.course + math.pi))
         H = np.zeros((1, N))
         H[0, IYAW] = 1.0
         course = velocity.course if v >= 0 else wrap(velocity.course + math.pi)
@@ -385,5 +423,9 @@ class PoseEstimator:
         h.position_sigma = math.sqrt(max(P[IX, IX], P[IY, IY]))
         h.yaw_sigma = math.sqrt(P[IYAW, IYAW])
         h.time_since_gps = now - self._last_gps_t if self._last_gps_t is not None else float("inf")
-        h.healthy = h.position_sigma <= self.cfg.max_position_sigma and h.time_since_gps <= self.cfg.max_gps_age_s
+        h.consistent = self.gps_integrity.consistent
+        h.heading_ok = not self.heading.in_doubt(now)
+        level = self._level.update(now, h.position_sigma, self._last_accepted_quality or self._last_quality,
+                                   h.time_since_gps <= self.cfg.max_gps_age_s)
+        h.healthy = level and h.heading_ok  # never healthy while every compass reading is rejected
         return h

@@ -105,6 +105,11 @@ class Localiser:
         return float("inf") if self.last_imu is None else self.now - self.last_imu.t
 
     @property
+    def consistent(self) -> bool:
+        """GPS and dead reckoning agree: no step odometry does not show."""
+        return self.ekf.health.consistent
+
+    @property
     def healthy(self) -> bool:
         """Good enough to drive on: the filter's own health, and the IMU streaming."""
         return self.ekf.health.healthy and (self.imu is None or self.imu_age <= MAX_IMU_AGE_S)

@@ -17,6 +17,7 @@ logger = logging.getLogger(__name__)
 LOCALISATION_GOOD_FOR_S = 1.0  # a hold ends when localisation has been good this long
 ACK_WINDOW_S = 1.5  # an acknowledge waits this long for the controllers to clear their faults
 HEALTHY_FOR_S = 0.3  # ...and the drive must then have been healthy this long
+INCONSISTENT = "localisation inconsistent (a GPS step odometry does not show; Y accepts the GPS)"
 # recorded, not latched: the link recovers by itself; a bad frame is dropped; a bring-up note
 WARNINGS = {FaultKind.CAN_ERROR, FaultKind.MALFORMED_FRAME, FaultKind.BRINGUP}
 
@@ -28,6 +29,8 @@ class ExecutiveInputs:
     drive_healthy: bool
     new_faults: list[Fault] = field(default_factory=list)
     gas_ok: bool = True  # the analyzer gave a healthy record lately (or none is configured)
+    consistent: bool = True  # GPS and dead reckoning agree
+    position_sigma: float | None = None  # the estimator's 1σ, m
 
 
 class Executive:
@@ -39,11 +42,14 @@ class Executive:
         self.faults: list[Fault] = []
         self.transitions: list[Transition] = runner.transitions  # one log for both machines
         self.hold_reason: str | None = None
+        self._held_at = 0.0
         self._good_since: float | None = None
         self._ack_until: float | None = None
         self._healthy_since: float | None = None
         self._pad_was_connected = False
         self.acknowledge_hook = None  # the drive's acknowledge (fault reset to the controllers)
+        self.accept_gps_hook = None  # the estimator's accept_gps_solution: the operator's Y in an inconsistency hold
+        self.events: list[dict] = []  # holds and their reasons, the operator's decisions
         self.boundary_fault = False
 
     # -- helpers ---------------------------------------------------------------------------------
@@ -94,6 +100,10 @@ class Executive:
             self._pause(now, "e-stop")
         if "start" in pressed:
             self.request_acknowledge(now)
+        if "y" in pressed and self.hold_reason == INCONSISTENT and self.accept_gps_hook is not None:
+            if self.accept_gps_hook(now):
+                self._event(now, "operator_accepted_gps", "Y: the operator accepted the GPS solution")
+                self.runner.operator_shift = True
         if self._ack_until is not None:
             if now > self._ack_until:
                 self._ack_until = None  # the cause was still there: the fault stays latched
@@ -119,6 +129,16 @@ class Executive:
                 runner.start(now, pose)
         return self._command(now, inputs, pad_alive)
 
+    def _event(self, now: float, kind: str, text: str) -> None:
+        self.events.append({"t_s": round(now, 3), "kind": kind, "text": text})
+
+    def _hold(self, now: float, reason: str) -> tuple[DriveCommand, bool]:
+        """Pause the mission until ``reason`` is gone (it resumes by itself, or by the operator)."""
+        self.hold_reason, self._good_since, self._held_at = reason, None, now
+        self._event(now, "hold", reason)
+        self.runner.pause(now, reason)
+        return DriveCommand.stop(), True
+
     def _command(self, now: float, inputs: ExecutiveInputs, pad_alive: bool) -> tuple[DriveCommand, bool]:
         runner, state = self.runner, self.mode.state
         if state != modes.AUTO or runner.state == m.PAUSED:
@@ -132,23 +152,23 @@ class Executive:
         if runner.finished:
             self._mode("stand_down", now, f"mission {runner.state.lower()}")
             return DriveCommand.stop(), False
+        runner.localisation_consistent, runner.position_sigma = inputs.consistent, inputs.position_sigma
         if runner.state == m.PAUSED:
             if self.hold_reason is None:
                 return DriveCommand.stop(), False  # paused for the operator
-            if inputs.localisation_ok and inputs.gas_ok:  # a localisation or analyzer hold ends by itself
+            if inputs.localisation_ok and inputs.gas_ok and inputs.consistent:  # a hold ends by itself
                 self._good_since = now if self._good_since is None else self._good_since
                 if now - self._good_since >= LOCALISATION_GOOD_FOR_S:
+                    self._event(now, "hold_end", f"{self.hold_reason}: over after {now - self._held_at:.1f} s")
                     self.hold_reason = None
                     runner.start(now, inputs.pose)
             else:
                 self._good_since = None
             return DriveCommand.stop(), True
+        if runner.in_motion_phase and not inputs.consistent:  # a GPS step: no parking, no moving on it
+            return self._hold(now, INCONSISTENT)
         if runner.in_motion_phase and not inputs.localisation_ok:
-            self.hold_reason, self._good_since = "localisation unhealthy", None
-            runner.pause(now, self.hold_reason)
-            return DriveCommand.stop(), True
+            return self._hold(now, "localisation unhealthy")
         if runner.state == m.MEASURE and not inputs.gas_ok:  # the chamber comes up; back when it is heard again
-            self.hold_reason, self._good_since = GAS_SILENT, None
-            runner.pause(now, self.hold_reason)
-            return DriveCommand.stop(), True
+            return self._hold(now, GAS_SILENT)
         return runner.tick(now, inputs.pose), True

@@ -72,6 +72,10 @@ class MissionRunner:
         self.gas_present, self.gas_truth = gas_present, gas_truth
         self.closure_t: float | None = None  # the chamber's last confirmed down
         self.samples: list[Sample] = []
+        self.localisation_consistent = True  # set by the executive each tick
+        self.position_sigma: float | None = None
+        self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
+        self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
         self.now = 0.0
         if progress is not None:
             self._restore(progress)
@@ -206,12 +210,16 @@ class MissionRunner:
             if self._pending_start:
                 self.behaviour.start(now, pose)
                 self._pending_start = False
+            if isinstance(self.behaviour, PrecisionPark):
+                self.behaviour.trusted = self.localisation_consistent
             out = self.behaviour.tick(now, pose)
             if out.status is Status.SUCCESS:
                 self._motion_done(now, pose)
             elif out.status is Status.FAILURE:
                 self._motion_failed(now, pose)
             return out.command if out.status is Status.RUNNING else DriveCommand.stop()
+        if state in (m.LOWER, m.MEASURE) and not self.localisation_consistent:
+            self.measure_flags.add("gps_inconsistent")  # under way: kept, and flagged
         if state in (m.LOWER, m.RAISE):
             if self.chamber.move is None and self.chamber.state == ("down" if state == m.LOWER else "up"):
                 self._task_done(now, pose)
@@ -244,12 +252,14 @@ class MissionRunner:
         either the measurement open (and the phase Measure) or both done."""
         result, wp_result = None, self.results[self.index]
         true_flux = self.gas_truth() if self.gas_truth is not None else None
+        place = tuple(sorted(self.measure_flags))
         if self.gas_present:
             result = compute_flux(self.samples, self.closure_t if self.closure_t is not None else now,
                                   self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}")
-            fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags, true_flux)
+            fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags + place,
+                                true_flux)
         else:
-            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",), true_flux)
+            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux)
         with self.journal.transaction():
             self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
             self.journal.set_flux(self.measurement_id, fields)
@@ -258,8 +268,7 @@ class MissionRunner:
             wp_result.measured = True
             if result is not None:
                 wp_result.take_flux(result, true_flux)
-            else:
-                wp_result.flags = sorted(set(wp_result.flags) | {"no_analyzer"})
+            wp_result.flags = sorted(set(wp_result.flags) | set(fields.flags))
             self._task_done(now, pose)
 
     # -- phases --------------------------------------------------------------------------------
@@ -288,6 +297,10 @@ class MissionRunner:
             true = self.truth()
             result.park_error_true_m = math.hypot(true.x - wp.x, true.y - wp.y)
             result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
+        result.position_sigma_m = self.position_sigma
+        self.measure_flags = {"gps_operator_shift"} if self.operator_shift else set()
+        if self.position_sigma is not None and self.position_sigma > wp.tolerance_m:
+            self.measure_flags.add("low_accuracy")  # parked on an estimate less certain than the tolerance
         self.task_index = self._resume_task if self._resume_task is not None else 0
         self._resume_task = None
         self._start_task(now, pose, "parked")
