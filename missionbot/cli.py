@@ -53,6 +53,7 @@ def _parser() -> argparse.ArgumentParser:
 
     validate = sub.add_parser("validate", help="check mission, robot or scenario files")
     validate.add_argument("files", nargs="+")
+    validate.add_argument("--robot", default=None, help="the robot whose GPS grade missions are checked against")
 
     simhw = sub.add_parser("sim-hw", help="the simulated robot as hardware on a pty (slcan)")
     simhw.add_argument("--robot", default=None)
@@ -166,12 +167,35 @@ def _cmd_validate(args) -> int:
         path = Path(name)
         try:
             kind = _kind_of(path)
-            loaders[kind](path)
+            loaded = loaders[kind](path)
             print(f"{path}: ok ({kind})")
+            if kind == "mission":
+                for warning in _grade_warnings(path, loaded, load_robot(args.robot)):
+                    print(warning, file=sys.stderr)
         except ConfigError as exc:
             print(str(exc), file=sys.stderr)
             status = EXIT_BAD_INPUT
     return status
+
+
+def _grade_warnings(path: Path, mission, robot) -> list[str]:
+    """Tolerances below what the robot's GPS grade delivers: a warning each (the file is valid)."""
+    from .config import GPS_GRADE_SIGMA_M
+    from .yamlsource import load_yaml
+
+    sigma, grade = GPS_GRADE_SIGMA_M[robot.gps.grade], robot.gps.grade
+    data = load_yaml(path)
+    points = data.get("waypoints") or []
+    out = []
+    for i, wp in enumerate(mission.waypoints):
+        if wp.tolerance_m < sigma:
+            item = points[i] if i < len(points) else {}
+            line = item.line_of("tolerance_m") if hasattr(item, "line_of") and "tolerance_m" in item else \
+                points.line_of(i) if hasattr(points, "line_of") else 1
+            out.append(f"{path}:{line}: waypoints[{i}].tolerance_m: warning: {wp.tolerance_m:.2f} m is below what "
+                       f"a {grade} receiver delivers (1σ ≈ {sigma:.2f} m, robot {robot.name}): its plot will be "
+                       f"flagged low_accuracy")
+    return out
 
 
 def _cmd_sim_hw(args) -> int:

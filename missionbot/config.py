@@ -162,6 +162,7 @@ class NavigationConfig:
 @dataclass(frozen=True)
 class GpsConfig:
     device: str = "sim"  # pyserial URL or DEVICE[@BAUD]; "sim" for the simulated receiver
+    grade: Literal["rtk_fixed", "rtk_float", "dgps", "standalone"] = "rtk_fixed"  # what the receiver delivers
     allow_missing_checksum: bool = False
     max_hdop: float = 20.0
     lever_arm_m: list[float] = field(default_factory=lambda: [0.0, 0.0])  # antenna: forward, left
@@ -172,6 +173,10 @@ class GpsConfig:
         if self.max_hdop <= 0:
             return "max_hdop", "must be positive"
         return None
+
+
+# the horizontal 1σ each grade of GPS receiver holds to (m): a parking tolerance below it is a wish
+GPS_GRADE_SIGMA_M = {"rtk_fixed": 0.02, "rtk_float": 0.2, "dgps": 0.5, "standalone": 1.5}
 
 
 @dataclass(frozen=True)

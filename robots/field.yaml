@@ -35,6 +35,7 @@ chamber:
   air_pressure_kpa: 101.325
 gps:
   device: sim                # e.g. /dev/ttyUSB0@115200 (Septentrio PolaRx2), socket://127.0.0.1:5017
+  grade: rtk_fixed           # rtk_fixed | rtk_float | dgps | standalone: validate warns of tolerances below it
   allow_missing_checksum: false
   max_hdop: 20.0
   lever_arm_m: [0.0, 0.0]    # antenna position, forward and left of the axle centre

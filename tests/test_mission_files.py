@@ -104,3 +104,18 @@ def test_a_misspelt_top_level_key_is_named_with_the_nearest_valid_one(tmp_path, 
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert f"{path}:3: waypionts: unknown key (did you mean 'waypoints'?" in err
+
+
+def test_validate_warns_of_tolerances_below_the_robot_s_gps_grade(tmp_path, capsys):
+    root = Path(__file__).resolve().parent.parent
+    robot = (root / "robots" / "field.yaml").read_text().replace("grade: rtk_fixed ", "grade: standalone")
+    robot = robot.replace("eds: gen4.eds", f"eds: {root / 'robots' / 'gen4.eds'}")
+    (tmp_path / "standalone.yaml").write_text(robot)
+    mission = tmp_path / "m.yaml"
+    mission.write_text("name: m\nwaypoints:\n  - {id: a, x: 1, y: 2, heading_deg: 90, tolerance_m: 0.05}\n"
+                       "  - {id: b, x: 3, y: 2, heading_deg: 90, tolerance_m: 2.0}\n")
+    assert main(["validate", str(mission), "--robot", str(tmp_path / "standalone.yaml")]) == 0
+    err = capsys.readouterr().err
+    assert f"{mission}:3: waypoints[0].tolerance_m: warning: 0.05 m is below what a standalone receiver" in err
+    assert "waypoints[1]" not in err
+    assert main(["validate", str(mission)]) == 0 and "warning" not in capsys.readouterr().err  # RTK: fine

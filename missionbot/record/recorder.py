@@ -91,6 +91,7 @@ class Recorder:
         self._faults = 0
         self._fixes = 0
         self._gas_seen = None
+        self._events = {"estimator": 0, "executive": 0}
         self.truth = array("d")  # x, y, x, y, …: an hour's path in kilobytes, not megabytes
         self.estimate = array("d")
         self._log_static(mission)
@@ -201,6 +202,14 @@ class Recorder:
                 self._set_time(f.t)
                 self.rec.log("log/events", rr.TextLog(f"{f.source}: {f.kind.value}: {f.text}", level="WARN"))
             self._faults = len(executive.faults)
+        told = [("estimator", [e.as_json() for e in localiser.ekf.events[self._events["estimator"]:]]
+                 if localiser is not None else []),
+                ("executive", executive.events[self._events["executive"]:])]
+        for source, new in told:  # gating episodes, holds, shifts, heading re-initialisations
+            for e in new:
+                self._set_time(e["t_s"])
+                self.rec.log("log/events", rr.TextLog(f"{e['kind']}: {e['text']}", level="INFO"))
+            self._events[source] += len(new)
         log = localiser.log if localiser is not None else None
         if log is not None and log.fix_count > self._fixes:
             new = min(log.fix_count - self._fixes, len(log.fixes))

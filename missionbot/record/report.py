@@ -46,10 +46,24 @@ def table(summary: dict) -> str:
     if est.get("position_rmse_m") is not None:
         lines.append(f"estimator: position RMSE {est['position_rmse_m'] * 100:.1f} cm, heading RMSE "
                      f"{est['heading_rmse_deg']:.2f}°, GPS accepted {est['gps_accepted']} rejected {est['gps_rejected']}")
+    events = summary.get("events") or []
+    if events:
+        lines.append(f"events: {len(events)}")
+        for e in events:
+            lines.append(f"  {e['t_s']:8.2f} s  {_waypoint_at(summary, e['t_s']):12s} {e['kind']:22s} {e['text']}")
     lines.append(f"faults: {len(summary['faults'])}")
     for f in summary["faults"]:
         lines.append(f"  {f['t_s']:8.2f} s  {f['source']:8s} {f['kind']:15s} {f['text']}")
     return "\n".join(lines)
+
+
+def _waypoint_at(summary: dict, t: float) -> str:
+    """The waypoint the robot was working on at ``t``: as many on from the first as the mission
+    had moved on (NextWaypoint → Navigate) by then."""
+    moved_on = sum(1 for tr in summary.get("transitions", []) if tr["machine"] == "mission"
+                   and tr["from"] == "NextWaypoint" and tr["t_s"] <= t)
+    waypoints = summary["waypoints"]
+    return waypoints[moved_on]["id"] if moved_on < len(waypoints) else "(after)"
 
 
 def plot(summary: dict, recording: Path | None, png: Path) -> None:
