@@ -122,3 +122,44 @@ def test_husky_run_ends_where_robot_localization_does():
     final = ekf.pose
     assert math.hypot(final.x - REFERENCE_XY[0], final.y - REFERENCE_XY[1]) <= 1.05
     assert ekf.health.compass_rejected == 0
+
+
+def test_a_heading_gone_wrong_is_in_doubt_then_restarted_from_a_compass_that_agrees_with_the_track():
+    from missionbot.messages import GpsVelocity
+
+    ekf = standing_filter()  # heading 0.3 rad, standing
+    truth = 1.3  # the robot really heads 1.3 rad: the filter's heading is a radian off
+    t = 10.0
+    healthy_while_rejected = []
+    while t < 16.0:
+        t += 0.05
+        ekf.update_odometry(OdometryReading(t, 1.0, 0.0, 1e-4, 1e-4))
+        ekf.update_imu(imu(t, truth))
+        if round(t * 20) % 4 == 0:  # 5 Hz: the track's course, and fixes that follow it
+            ekf.update_course(GpsVelocity(t, 1.0, truth))
+        ekf.refresh_health(t)
+        if ekf.health.compass_rejected and not any(e.kind == "heading_reinit" for e in ekf.events):
+            healthy_while_rejected.append(ekf.health.healthy and t - 10.0 > 2.5)
+    reinit = [e for e in ekf.events if e.kind == "heading_reinit"]
+    assert len(reinit) == 1 and "agrees with the GPS course" in reinit[0].text
+    assert 12.0 <= reinit[0].t <= 13.0  # after the bounded time of rejections
+    assert not any(healthy_while_rejected)  # never healthy while every compass reading was rejected
+    assert abs(math.remainder(ekf.pose.yaw - truth, 2 * math.pi)) < math.radians(3.0)
+    assert ekf.health.heading_ok
+
+
+def test_a_gps_step_without_a_quality_change_is_never_accepted_by_itself():
+    ekf = standing_filter()
+    t = 10.0
+    while t < 80.0:  # a minute of RTK fixes 1.5 m off, the wheels saying the robot stands
+        t += 0.2
+        ekf.update_odometry(OdometryReading(t, 0.0, 0.0, STATIONARY_VARIANCE, STATIONARY_VARIANCE))
+        ekf.update_gps(fix(t, 11.5, 5.0))
+        ekf.refresh_health(t)
+    assert ekf.pose.x == pytest.approx(10.0, abs=0.02) and ekf.health.shifts_accepted == 0
+    assert not ekf.health.consistent
+    assert ekf.accept_gps_solution(t)  # the operator's decision moves it
+    assert ekf.pose.x == pytest.approx(11.5, abs=0.05) and ekf.health.shifts_accepted == 1
+    ekf.update_gps(fix(t + 0.2, 11.5, 5.0))
+    assert ekf.refresh_health(t + 0.2).consistent
+    assert [e.kind for e in ekf.events] == ["gps_inconsistent", "shift_accepted"]
