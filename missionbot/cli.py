@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import cli_can, cli_flux, cli_sensors
+from . import cli_campaign, cli_can, cli_flux, cli_sensors
 from .config import load_robot
 from .drivers.can_spec import CanSpecError
 from .yamlsource import ConfigError
@@ -85,6 +85,7 @@ def _parser() -> argparse.ArgumentParser:
     cli_can.add_parser(sub)
     cli_sensors.add_parsers(sub)
     cli_flux.add_parser(sub)
+    cli_campaign.add_parser(sub)
     return parser
 
 
@@ -322,6 +323,8 @@ def main(argv: list[str] | None = None) -> int:
             return cli_sensors.gas_watch(args)
         if args.command == "flux":
             return cli_flux.run(args)
+        if args.command == "campaign":
+            return cli_campaign.run(args)
         if args.command == "can":
             return cli_can.run(args, load_robot(args.robot))
     except ConfigError as exc:

@@ -16,7 +16,7 @@ logger = logging.getLogger(__name__)
 FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
                     "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption", "imu_stop", "imu_corruption",
                     "pad_loss", "gas_dropout", "gas_diag", "gas_restart", "drive_disable", "controller_reboot",
-                    "can_garbage"]
+                    "can_garbage", "test_truth_offset"]  # the last for tests of the campaign's invariant checks
 GpsModel = Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"]
 NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot"}
 NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "drive_disable", "can_garbage"}
@@ -106,7 +106,7 @@ class FaultSpec:
             return "rate", "byte corruption rate must be within 0..0.5 (e.g. 0.01)"
         if self.kind == "gps_quality" and self.quality is None:
             return "quality", "gps_quality needs quality: standalone, dgps, rtk_float or rtk_fixed"
-        if self.kind == "gps_jump" and not (self.dx_m or self.dy_m):
+        if self.kind in ("gps_jump", "test_truth_offset") and not (self.dx_m or self.dy_m):
             return "dx_m", "a gps_jump needs dx_m and/or dy_m"
         return None
 

@@ -40,6 +40,7 @@ class SimRobot:
         self.imu = None  # SimImu
         self.pad = None  # SimPad
         self.gas = None  # SimGasAnalyzer
+        self.truth_offset = (0.0, 0.0)  # a test-only fault: the truth as reported is shifted
 
     def sensor_rng(self) -> random.Random:
         return random.Random(self.rng.randrange(1 << 30))
@@ -81,4 +82,7 @@ class SimRobot:
 
     @property
     def true_pose(self) -> Pose:
-        return self.world.pose
+        pose = self.world.pose
+        if self.truth_offset != (0.0, 0.0):
+            return Pose(pose.x + self.truth_offset[0], pose.y + self.truth_offset[1], pose.yaw)
+        return pose

@@ -1,0 +1,269 @@
+"""The campaign file: missions, scenario generators, seeds and robot-config parameter grids, checked
+like a mission (``file:line: field: message``), and the deterministic draw of each run from its seed."""
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import logging
+import math
+import random
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from ..config import load_robot
+from ..yamlsource import ConfigError, LocatedDict, LocatedList, bind, load_yaml
+
+logger = logging.getLogger(__name__)
+
+GPS_MODELS = ("standalone", "dgps", "rtk_float", "rtk_fixed", "perfect")
+SCENARIO_KEYS = ("gps_model", "compass_offset_deg", "slip", "gas_flux", "faults")
+# every fault kind a campaign may draw, with how its parameters are drawn
+FAULT_KINDS = ("heartbeat_loss", "master_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot",
+               "can_garbage", "can_rx_error", "bus_off", "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption",
+               "imu_stop", "imu_corruption", "gas_dropout", "gas_diag", "gas_restart", "test_truth_offset")
+LATCHING = {"heartbeat_loss", "master_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot",
+            "bus_off"}  # an operator acknowledges these: the drawn pad script does
+
+
+@dataclass(frozen=True)
+class RandomPlots:
+    n: int = 4
+    boundary: list[dict] = field(default_factory=lambda: [{"x": -2, "y": -2}, {"x": 20, "y": -2},
+                                                          {"x": 20, "y": 20}, {"x": -2, "y": 20}])
+    measure_s: float = 10.0
+    min_spacing_m: float = 3.0
+    margin_m: float = 3.0  # plots this far inside the boundary: room to stage and turn without leaving it
+
+    def validate(self):
+        if not 1 <= self.n <= 50:
+            return "n", "must be within 1..50"
+        if len(self.boundary) < 3 or any(set(p) != {"x", "y"} for p in self.boundary):
+            return "boundary", "a polygon of at least three {x, y} points"
+        if self.measure_s <= 0:
+            return "measure_s", "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    missions: list[Any]
+    runs: Optional[int] = None
+    seeds: Optional[list[int]] = None
+    scenario: dict[str, Any] = field(default_factory=dict)
+    params: dict[str, list[Any]] = field(default_factory=dict)
+    robot: Optional[str] = None
+    max_sim_s: float = 1800.0
+    source: str = ""
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(self.seeds) if self.seeds is not None else list(range(self.runs or 0))
+
+
+@dataclass(frozen=True)
+class RunTask:
+    run: int
+    seed: int
+    mission_index: int
+    params: tuple[tuple[str, Any], ...]
+
+
+def load_campaign(path: str | Path) -> CampaignSpec:
+    path = Path(path)
+    data = load_yaml(path)
+    spec = bind(CampaignSpec, data, path)
+    line = data.line_of
+    if (spec.runs is None) == (spec.seeds is None):
+        raise ConfigError(path, line("runs") if "runs" in data else 1, "runs", "give runs: N or seeds: [...]")
+    if spec.runs is not None and spec.runs <= 0:
+        raise ConfigError(path, line("runs"), "runs", "must be positive")
+    if not spec.missions:
+        raise ConfigError(path, line("missions"), "missions", "at least one mission file or {random_plots: ...}")
+    missions = data["missions"]
+    for i, item in enumerate(spec.missions):
+        where, at = f"missions[{i}]", missions.line_of(i) if isinstance(missions, LocatedList) else line("missions")
+        if isinstance(item, str):
+            file = (path.parent / item) if not Path(item).is_absolute() else Path(item)
+            if not file.is_file() and not Path(item).is_file():
+                raise ConfigError(path, at, where, f"no such mission file: {item}")
+        elif isinstance(item, dict) and set(item) == {"random_plots"}:
+            bind(RandomPlots, item["random_plots"] or {}, path, f"{where}.random_plots", at)
+        else:
+            raise ConfigError(path, at, where, "a mission file, or {random_plots: {n, boundary, measure_s}}")
+    scenario = data.get("scenario") or LocatedDict()
+    for key, value in spec.scenario.items():
+        at = scenario.line_of(key) if isinstance(scenario, LocatedDict) else line("scenario")
+        _check_choice(path, at, f"scenario.{key}", key, value)
+    robot = load_robot(spec.robot)
+    for key, values in spec.params.items():
+        at = data["params"].line_of(key)
+        if not isinstance(values, list) or not values:
+            raise ConfigError(path, at, f"params.{key}", "a list of values to sweep")
+        section, _, name = key.partition(".")
+        part = getattr(robot, section, None)
+        if not name or part is None or not dataclasses.is_dataclass(part) or not hasattr(part, name):
+            raise ConfigError(path, at, f"params.{key}", "not a robot-config key (e.g. navigation.k1, "
+                              "navigation.settle_s, chamber.dead_band_s)")
+        for value in values:
+            try:
+                apply_params(robot, ((key, value),))
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(path, at, f"params.{key}", f"{value!r}: {exc}") from None
+    return dataclasses.replace(spec, source=str(path))
+
+
+def _check_choice(path, at, where, key, value) -> None:
+    if key not in SCENARIO_KEYS:
+        raise ConfigError(path, at, where, f"unknown key (known: {', '.join(SCENARIO_KEYS)})")
+    if key == "faults":
+        random_spec = value.get("random") if isinstance(value, dict) else None
+        if not isinstance(random_spec, dict):
+            raise ConfigError(path, at, where, "{random: {count: [lo, hi], kinds: [...]}}")
+        count, kinds = random_spec.get("count", [0, 2]), random_spec.get("kinds", list(FAULT_KINDS[:-1]))
+        if not (isinstance(count, list) and len(count) == 2 and all(isinstance(c, int) for c in count)
+                and 0 <= count[0] <= count[1] <= 10):
+            raise ConfigError(path, at, f"{where}.random.count", "[lo, hi] with 0 <= lo <= hi <= 10")
+        unknown = [k for k in kinds if k not in FAULT_KINDS]
+        if unknown or not kinds:
+            raise ConfigError(path, at, f"{where}.random.kinds", f"unknown fault kinds {unknown} "
+                              f"(known: {', '.join(FAULT_KINDS)})")
+        return
+    options = value if isinstance(value, list) else [value]
+    if isinstance(value, dict):
+        bounds = value.get("uniform")
+        if set(value) != {"uniform"} or not (isinstance(bounds, list) and len(bounds) == 2
+                                             and all(isinstance(b, (int, float)) for b in bounds)
+                                             and bounds[0] <= bounds[1]):
+            raise ConfigError(path, at, where, "a value, a list to choose from, or {uniform: [lo, hi]}")
+        options = bounds
+    if key == "gps_model" and any(o not in GPS_MODELS for o in options):
+        raise ConfigError(path, at, where, f"GPS models are {', '.join(GPS_MODELS)}")
+    if key != "gps_model" and not all(isinstance(o, (int, float)) and not isinstance(o, bool) for o in options):
+        raise ConfigError(path, at, where, "numbers")
+
+
+def tasks(spec: CampaignSpec) -> list[RunTask]:
+    """Every run: each seed with each mission (in turn) and each combination of the parameter grid."""
+    grid = [tuple(zip(spec.params, combo)) for combo in itertools.product(*spec.params.values())] or [()]
+    out, run = [], 0
+    for params in grid:
+        for seed in spec.seed_list:
+            out.append(RunTask(run, seed, seed % len(spec.missions), params))
+            run += 1
+    return out
+
+
+def apply_params(robot, params):
+    for key, value in params:
+        section, _, name = key.partition(".")
+        part = getattr(robot, section)
+        current = getattr(part, name)
+        if isinstance(current, bool) or not isinstance(value, type(current)) and \
+                not (isinstance(current, float) and isinstance(value, int)):
+            raise TypeError(f"{key} wants {type(current).__name__}")
+        part = dataclasses.replace(part, **{name: type(current)(value)})
+        problem = part.validate() if hasattr(part, "validate") else None
+        if problem:
+            raise ValueError(f"{problem[0]}: {problem[1]}")
+        robot = dataclasses.replace(robot, **{section: part})
+    return robot
+
+
+# -- drawing a run --------------------------------------------------------------------------------
+def _draw(rng: random.Random, value):
+    if isinstance(value, dict):
+        lo, hi = value["uniform"]
+        return rng.uniform(lo, hi)
+    if isinstance(value, list):
+        return rng.choice(value)
+    return value
+
+
+def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
+    """N plots inside the boundary polygon, at least min_spacing_m apart, each with a heading."""
+    poly = [(p["x"], p["y"]) for p in cfg.boundary]
+    xs, ys = [p[0] for p in poly], [p[1] for p in poly]
+    plots = []
+    for _ in range(cfg.n * 200):
+        if len(plots) == cfg.n:
+            break
+        x, y = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
+        if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots):
+            plots.append((x, y, rng.choice([0, 90, 180, 270]) + rng.uniform(-20, 20) % 360))
+    lines = [f"name: {name}", f"defaults: {{speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, "
+             f"measure_s: {cfg.measure_s}}}", "boundary: [" + ", ".join(f"{{x: {x}, y: {y}}}" for x, y in poly) + "]",
+             "waypoints:"]
+    for i, (x, y, heading) in enumerate(plots):
+        lines.append(f"  - {{id: plot-{i + 1}, x: {x:.3f}, y: {y:.3f}, heading_deg: {heading % 360:.1f}, "
+                     f"tasks: [lower_chamber, measure, raise_chamber]}}")
+    return "\n".join(lines) + "\n"
+
+
+def _edge_distance(poly, x, y) -> float:
+    best = math.inf
+    for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1]):
+        dx, dy = x2 - x1, y2 - y1
+        u = max(0.0, min(1.0, ((x - x1) * dx + (y - y1) * dy) / max(dx * dx + dy * dy, 1e-12)))
+        best = min(best, math.hypot(x - (x1 + u * dx), y - (y1 + u * dy)))
+    return best
+
+
+def _inside(poly, x, y) -> bool:
+    inside = False
+    for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1]):
+        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
+            inside = not inside
+    return inside
+
+
+def draw_scenario(generators: dict, rng: random.Random, window_s: tuple[float, float] = (3.0, 120.0)):
+    """(scenario dict, pad steps, drawn values): a scenario file's content, the operator's pad
+    script acknowledging and resuming after each fault that latches, and what was drawn."""
+    drawn = {key: _draw(rng, value) for key, value in generators.items() if key != "faults"}
+    scenario: dict = {"gps": {"model": drawn.get("gps_model", "rtk_fixed"), "rate_hz": 5},
+                      "imu": {"compass_offset_deg": round(float(drawn.get("compass_offset_deg", 0.0)), 4)},
+                      "wheels": {"slip": round(float(drawn.get("slip", 0.0)), 4)}}
+    if "gas_flux" in drawn:
+        scenario["gas"] = {"default_flux": round(float(drawn["gas_flux"]), 3)}
+    faults, pad = [], []
+    if "faults" in generators:
+        spec = generators["faults"]["random"]
+        lo, hi = spec.get("count", [0, 2])
+        for _ in range(rng.randint(lo, hi)):
+            fault = _draw_fault(rng, rng.choice(spec.get("kinds", list(FAULT_KINDS[:-1]))), window_s)
+            faults.append(fault)
+            if fault["kind"] in LATCHING:
+                end = fault["at_s"] + fault.get("duration_s", 0.0)
+                for k in range(4):  # Start, then A; again a few times (another fault may still hold)
+                    pad += [{"at_s": round(end + 2.0 + 5.0 * k, 3), "press": "start"},
+                            {"at_s": round(end + 2.5 + 5.0 * k, 3), "press": "a"}]
+    scenario["faults"] = sorted(faults, key=lambda f: f["at_s"])
+    drawn["faults"] = ",".join(f["kind"] for f in scenario["faults"])
+    return scenario, sorted(pad, key=lambda p: p["at_s"]), drawn
+
+
+def _draw_fault(rng: random.Random, kind: str, window_s) -> dict:
+    f = {"at_s": round(rng.uniform(*window_s), 3), "kind": kind}
+    side = rng.choice(["left", "right"])
+    if kind in ("heartbeat_loss", "feedback_loss", "drive_disable", "master_loss"):
+        f["duration_s"] = round(rng.uniform(0.3, 2.0), 3)
+    if kind in ("heartbeat_loss", "feedback_loss", "drive_disable", "controller_reboot", "emcy"):
+        f["node"] = side
+    if kind == "emcy":
+        f["fault"] = "generic"
+    elif kind == "gps_jump":
+        size, angle = rng.uniform(1.0, 2.0), rng.uniform(0.0, 2 * math.pi)
+        f.update(dx_m=round(size * math.cos(angle), 3), dy_m=round(size * math.sin(angle), 3),
+                 duration_s=round(rng.uniform(3.0, 60.0), 3))
+    elif kind in ("gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "bus_off"):
+        f["duration_s"] = round(rng.uniform(0.3, 1.5) if kind == "bus_off" else rng.uniform(2.0, 20.0), 3)
+    elif kind == "gps_quality":
+        f.update(quality=rng.choice(["dgps", "rtk_float"]), duration_s=round(rng.uniform(5.0, 30.0), 3))
+    elif kind in ("nmea_corruption", "imu_corruption"):
+        f.update(rate=0.01, duration_s=round(rng.uniform(5.0, 20.0), 3))
+    elif kind == "can_garbage":
+        f.update(rate=round(rng.uniform(50.0, 300.0), 1), duration_s=round(rng.uniform(5.0, 20.0), 3))
+    elif kind == "test_truth_offset":  # test only: the simulated truth is shifted, so an invariant must fail
+        f.update(at_s=1.0, dx_m=0.5, dy_m=0.0)
+    return f

@@ -1,0 +1,51 @@
+"""The campaign's results as tables (Parquet): one row per run, one row per run and waypoint,
+sorted by run so that the same spec gives the same tables on any engine."""
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+logger = logging.getLogger(__name__)
+
+
+def run_rows(results: list[dict]) -> list[dict]:
+    rows = []
+    for r in results:
+        est = r.get("estimator") or {}
+        row = {"run": r["run"], "seed": r["seed"], "mission": r["mission"]}
+        row.update({f"scenario.{k}": v for k, v in sorted(r["scenario"].items())})
+        row.update({f"param.{k}": v for k, v in sorted(r["params"].items())})
+        row.update(outcome=r["outcome"], sim_time_s=r["sim_time_s"], violations=list(r["violations"]),
+                   heading_rmse_deg=est.get("heading_rmse_deg"), position_rmse_m=est.get("position_rmse_m"),
+                   gps_rejected=est.get("gps_rejected"), error=r.get("error"))
+        rows.append(row)
+    return rows
+
+
+def waypoint_rows(results: list[dict]) -> list[dict]:
+    rows = []
+    for r in results:
+        for wp in r.get("waypoints") or []:
+            flux = wp.get("flux") or {}
+            row = {"run": r["run"], "seed": r["seed"], "waypoint": wp["id"],
+                   "scenario.gps_model": r["scenario"].get("gps_model")}
+            row.update({f"param.{k}": v for k, v in sorted(r["params"].items())})
+            row.update({k: v for k, v in wp.items() if k not in ("flux", "flags", "id")})
+            row["flags"] = ",".join(wp.get("flags") or [])
+            for key in ("value", "se", "method", "n", "true"):
+                row[f"flux_{key}"] = flux.get(key)
+            value, true = flux.get("value"), flux.get("true")
+            row["flux_error"] = None if value is None or true is None else value - true
+            rows.append(row)
+    return rows
+
+
+def write_tables(out: Path, results: list[dict]) -> None:
+    import pandas as pd
+
+    pd.DataFrame(run_rows(results)).to_parquet(out / "runs.parquet", index=False)
+    pd.DataFrame(waypoint_rows(results)).to_parquet(out / "waypoints.parquet", index=False)
+    (out / "violations.json").write_text(json.dumps(
+        [{"run": r["run"], "seed": r["seed"], "violations": r["violations"]} for r in results if r["violations"]],
+        indent=2) + "\n")
