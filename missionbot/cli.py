@@ -127,6 +127,7 @@ def _cmd_run(args) -> int:
 
 FILE_KEYS = {  # the top-level keys that tell each kind of file, misspelt or not
     "mission": {"name", "waypoints", "datum", "defaults", "boundary"},
+    "campaign": {"missions", "runs", "seeds", "params", "max_sim_s"},
     "robot": {"geometry", "can", "limits", "chamber", "sim", "navigation"},
     "scenario": {"start", "gps", "imu", "wheels", "gas", "faults", "pad"},
 }
@@ -143,6 +144,8 @@ def _kind_of(path: Path) -> str:
     if isinstance(data, dict):
         if "waypoints" in data:
             return "mission"
+        if "missions" in data:
+            return "campaign"
         if "geometry" in data or "can" in data:
             return "robot"
         if data.keys() & FILE_KEYS["scenario"]:
@@ -162,7 +165,9 @@ def _cmd_validate(args) -> int:
     from .sim.pad import load_pad_script
 
     status = EXIT_OK
-    loaders = {"mission": load_mission, "robot": load_robot, "scenario": load_scenario,
+    from .campaign.spec import load_campaign
+
+    loaders = {"mission": load_mission, "robot": load_robot, "scenario": load_scenario, "campaign": load_campaign,
                "pad script": lambda path: load_pad_script(path, load_robot().pad)}
     for name in args.files:
         path = Path(name)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from .spec import CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenario, random_plots_yaml
+from .spec import CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenario, mission_file, random_plots_yaml
 
 logger = logging.getLogger(__name__)
 
@@ -36,9 +36,7 @@ def prepare(spec: CampaignSpec, task: RunTask) -> tuple[RunFiles, dict, str]:
     rng = random.Random(task.seed)
     source = spec.missions[task.mission_index]
     if isinstance(source, str):
-        path = Path(spec.source).parent / source if not Path(source).is_absolute() else Path(source)
-        path = path if path.is_file() else Path(source)
-        mission_text, label = path.read_text(), source
+        mission_text, label = mission_file(spec.source, source).read_text(), source
     else:
         cfg = RandomPlots(**source["random_plots"])
         mission_text, label = random_plots_yaml(cfg, rng, f"random-{task.seed}"), f"random_plots:{cfg.n}"

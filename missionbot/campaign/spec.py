@@ -29,7 +29,7 @@ LATCHING = {"heartbeat_loss", "master_loss", "emcy", "feedback_loss", "drive_dis
 @dataclass(frozen=True)
 class RandomPlots:
     n: int = 4
-    boundary: list[dict] = field(default_factory=lambda: [{"x": -2, "y": -2}, {"x": 20, "y": -2},
+    boundary: list[dict[str, float]] = field(default_factory=lambda: [{"x": -2, "y": -2}, {"x": 20, "y": -2},
                                                           {"x": 20, "y": 20}, {"x": -2, "y": 20}])
     measure_s: float = 10.0
     min_spacing_m: float = 3.0
@@ -84,8 +84,7 @@ def load_campaign(path: str | Path) -> CampaignSpec:
     for i, item in enumerate(spec.missions):
         where, at = f"missions[{i}]", missions.line_of(i) if isinstance(missions, LocatedList) else line("missions")
         if isinstance(item, str):
-            file = (path.parent / item) if not Path(item).is_absolute() else Path(item)
-            if not file.is_file() and not Path(item).is_file():
+            if mission_file(path, item) is None:
                 raise ConfigError(path, at, where, f"no such mission file: {item}")
         elif isinstance(item, dict) and set(item) == {"random_plots"}:
             bind(RandomPlots, item["random_plots"] or {}, path, f"{where}.random_plots", at)
@@ -111,6 +110,16 @@ def load_campaign(path: str | Path) -> CampaignSpec:
             except (TypeError, ValueError) as exc:
                 raise ConfigError(path, at, f"params.{key}", f"{value!r}: {exc}") from None
     return dataclasses.replace(spec, source=str(path))
+
+
+def mission_file(spec_path: str | Path, name: str) -> Path | None:
+    """A mission named in a campaign: beside the campaign file, from here, or in the package."""
+    from ..config import PACKAGE_ROOT
+
+    for candidate in (Path(spec_path).parent / name, Path(name), PACKAGE_ROOT / name):
+        if candidate.is_file():
+            return candidate.resolve()
+    return None
 
 
 def _check_choice(path, at, where, key, value) -> None:
