@@ -55,24 +55,25 @@ def gaussian_aic(rss: float, n: int, n_params: int) -> tuple[float, float]:
     return aic, aicc
 
 
-def _as_arrays(t, c) -> tuple[np.ndarray, np.ndarray]:
+def _as_arrays(t, c, min_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """The series as arrays, or ValueError with what is wrong for a fit (gasfluxes' minimum counts)."""
     t, c = np.asarray(t, dtype=float), np.asarray(c, dtype=float)
     if t.shape != c.shape or t.ndim != 1:
         raise ValueError("t and C must be 1-D and of the same length")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(c))):
         raise ValueError("t and C must be finite")
+    if len(t) < min_points:
+        raise ValueError(f"fewer than {min_points} points")
+    if np.ptp(t) == 0:
+        raise ValueError("all times are equal")
     return t, c
 
 
 def linear_fit(t, c, volume: float, area: float = 1.0) -> LinearFit:
     """OLS of C on t; f0 = slope · V/A (gasfluxes' lin.fit: at least 3 points)."""
     try:
-        t, c = _as_arrays(t, c)
+        t, c = _as_arrays(t, c, 3)
         n = len(t)
-        if n < 3:
-            raise ValueError("fewer than 3 points")
-        if np.ptp(t) == 0:
-            raise ValueError("all times are equal")
         h = volume / area
         fit = stats.linregress(t, c)
         fitted = fit.intercept + fit.slope * t
@@ -97,12 +98,8 @@ def robust_fit(t, c, volume: float, area: float = 1.0) -> RobustFit:
     from statsmodels.robust.norms import HuberT
 
     try:
-        t, c = _as_arrays(t, c)
+        t, c = _as_arrays(t, c, 4)
         n = len(t)
-        if n < 4:
-            raise ValueError("fewer than 4 points")
-        if np.ptp(t) == 0:
-            raise ValueError("all times are equal")
         h = volume / area
         x = np.column_stack([np.ones(n), t])
         norm = HuberT(HUBER_K)

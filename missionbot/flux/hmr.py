@@ -63,13 +63,9 @@ def _projected(k: float, t: np.ndarray, c: np.ndarray, h: float) -> tuple[np.nda
 def hmr_fit(t, c, volume: float, area: float = 1.0, k: float = K_START, maxiter: int = 100) -> HmrFit:
     """At least 4 points, as gasfluxes. A fit that fails says why in ``diagnostics``."""
     try:
-        t, c = _as_arrays(t, c)
+        t, c = _as_arrays(t, c, 4)
         n = len(t)
-        if n < 4:
-            raise ValueError("fewer than 4 points")
         span = float(np.ptp(t))
-        if span == 0:
-            raise ValueError("all times are equal")
         h = volume / area
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             solution = optimize.least_squares(
