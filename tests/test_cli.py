@@ -1,11 +1,6 @@
-"""The command line end to end, including hardware in the loop over an slcan pty."""
+"""The command line end to end (hardware in the loop over an slcan pty: test_sim_hw.py)."""
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
-
-import pytest
 
 from missionbot.cli import main
 

@@ -1,7 +1,6 @@
 """Nothing but a deliberate stop ends a run: malformed frames on the robot's own COB-IDs, a
 callback that raises, a non-finite command, a send that fails for one node; and a receive path
 that drains everything an adapter delivered, whatever status lines it interleaves."""
-import math
 import threading
 import time
 

@@ -207,3 +207,34 @@ def test_resume_after_a_crash_at_the_very_end_finishes_cleanly(tmp_path):
     summary = run(tmp_path, resume=True)
     assert summary["outcome"] == "completed" and summary["mission_state"] == "Done"
     assert Journal(tmp_path / "journal.db").load_progress("demo") is None
+
+
+def test_after_leaving_the_boundary_an_acknowledge_lets_the_operator_drive_back(tmp_path):
+    """Outside the field an acknowledge must not re-latch at once: the operator takes the pad and
+    drives back in; auto waits until the robot is inside."""
+    from missionbot.sim.pad import PadStep
+
+    mission = tmp_path / "fenced.yaml"
+    mission.write_text("name: fenced\nboundary: [{x: -1, y: -1}, {x: 6.4, y: -1}, {x: 6.4, y: 6}, {x: -1, y: 6}]\n"
+                       "waypoints:\n  - {id: p1, x: 6.0, y: 0.0, heading_deg: 90}\n"
+                       "  - {id: p2, x: 6.0, y: 5.0, heading_deg: 0}\n")
+    modes, faults = [], []
+
+    def observer(now, session, executive):
+        modes.append((now, executive.mode.state))
+
+    pad = [PadStep(at_s=0.0, press="x")]
+    summary = run_mission(load_mission(mission), load_robot(), RunOptions(
+        db=str(tmp_path / "j.db"), record=False, max_sim_s=40.0, observer=observer, pad_script=pad))
+    left = [f for f in summary["faults"] if f["text"] == "left the field boundary"]
+    if not left:
+        pytest.skip("the approach stayed inside this boundary")
+    t_out = left[0]["t_s"]
+    pad = [PadStep(at_s=0.0, press="x"), PadStep(at_s=t_out + 3.0, press="start"),
+           PadStep(at_s=t_out + 3.5, press="b"), PadStep(at_s=t_out + 4.0, hold=["lb"], left_y=0.0, duration_s=3.0)]
+    modes.clear()
+    summary = run_mission(load_mission(mission), load_robot(), RunOptions(
+        db=str(tmp_path / "j2.db"), record=False, max_sim_s=t_out + 8.0, observer=observer, pad_script=pad))
+    assert len([f for f in summary["faults"] if f["text"] == "left the field boundary"]) == 1  # not re-raised
+    after = [mode for t, mode in modes if t_out + 3.5 <= t <= t_out + 7.0]
+    assert "Fault" not in after and "Manual" in after  # the operator has the pad

@@ -90,7 +90,9 @@ class Executive:
             latching.append(self.faults[-1])
             runner.chamber_fault = None
         pose = inputs.pose
-        if pose is not None and not runner.mission.inside(pose.x, pose.y) and not self.boundary_fault:
+        if pose is not None and runner.mission.inside(pose.x, pose.y):
+            self.boundary_fault = False  # back inside: leaving again is a new fault
+        elif pose is not None and not self.boundary_fault:
             self.boundary_fault = True
             self.faults.append(Fault(now, "executive", FaultKind.DRIVE_STATE, "left the field boundary"))
             latching.append(self.faults[-1])
@@ -111,7 +113,8 @@ class Executive:
                 self.mode.cause_gone_now = self._healthy_since is not None and now - self._healthy_since >= HEALTHY_FOR_S
                 if self._mode("acknowledge", now, "acknowledged"):
                     self._ack_until = None
-                    self.boundary_fault = False  # the operator takes it from here
+                    # outside the boundary still: the fault stays told (not raised again) while the
+                    # operator drives back by hand; auto is refused until the robot is inside
         lost = self._pad_was_connected and not pad_alive
         self._pad_was_connected = pad_alive
         if lost and self.mode.state in (modes.MANUAL, modes.AUTO):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
