@@ -10,4 +10,4 @@ scenario:
   faults: {random: {count: [0, 3], kinds: [gps_jump, gps_dropout, gps_quality, heartbeat_loss, feedback_loss,
                                          drive_disable, controller_reboot, emcy, can_garbage, bus_off, imu_stop,
                                          nmea_corruption, gas_dropout]}}
-max_sim_s: 1800
+max_sim_s: 900

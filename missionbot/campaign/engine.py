@@ -85,9 +85,10 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None, sche
     if bar is not None:
         bar.close()
     wall = time.monotonic() - wall
-    for result in done.values():
-        if result["violations"] and not (out / "violations" / f"run-{result['run']}").exists():
-            _keep_violation(spec, out, result)
+    kept = [r for r in done.values() if r["violations"] and not (out / "violations" / f"run-{r['run']}").exists()]
+    if kept:  # played again here, in parallel, with their files and a recording
+        with concurrent.futures.ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+            list(pool.map(_keep_violation, [spec] * len(kept), [out] * len(kept), kept))
     all_runs = {t.run for t in tasks(spec)}
     complete = all_runs <= set(done)
     if complete:
@@ -129,6 +130,7 @@ def _keep_violation(spec: CampaignSpec, out: Path, result: dict) -> None:
     """The run again, its files and a recording kept: `missionbot run` on them replays it exactly."""
     task = RunTask(result["run"], result["seed"], _mission_index(spec, result), tuple(result["params"].items()))
     folder = out / "violations" / f"run-{task.run}"
+    logging.getLogger("missionbot").setLevel(logging.ERROR)
     replay = execute(spec, task, keep=folder)
     robot = _robot_file(spec, task, folder)
     command = (f"missionbot run {folder / 'mission.yaml'} --scenario {folder / 'scenario.yaml'} "
