@@ -104,6 +104,19 @@ def execute(spec: CampaignSpec, task: RunTask, keep: Path | None = None) -> dict
     return result
 
 
+def _why(summary: dict) -> str:
+    """What a run that did not complete was doing when it ended: an error, its last fault, its last cause."""
+    if summary.get("error"):
+        return summary["error"]
+    mission = [t for t in summary.get("transitions", []) if t["machine"] == "mission"]
+    last = mission[-1] if mission else None
+    faults = summary.get("faults") or []
+    if last is not None and last["to"] in ("Aborted", "Failed"):
+        return last["cause"]
+    stuck = f"stuck in {summary.get('mission_state')} at {summary['sim_time_s']:.0f} s"
+    return f"{stuck} after {faults[-1]['kind']}: {faults[-1]['text']}" if faults else stuck
+
+
 def _records(db: Path) -> list[tuple]:
     import sqlite3
 
@@ -124,7 +137,7 @@ def violations(summary: dict, records: list[tuple], one_wheel: list[str]) -> lis
     out += [f"{w}: measured {n} times" for w, n in completed.items() if n > 1]
     out += [f"one wheel: {text}" for text in one_wheel]
     if summary["outcome"] != "completed":
-        out.append(f"outcome {summary['outcome']}" + (f" ({summary['error']})" if summary.get("error") else ""))
+        out.append(f"outcome {summary['outcome']}: {_why(summary)}")
     if summary.get("error"):
         out.append(f"error: {summary['error']}")
     return out
