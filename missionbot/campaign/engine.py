@@ -78,6 +78,8 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None, sche
     bar = Progress(len(todo), started=time.monotonic()) if progress and todo else None
     wall = time.monotonic()
     for result in _engine(spec, todo, workers, scheduler):
+        if result["outcome"] == "interrupted":  # Ctrl-C reached the worker too: it runs again next time
+            continue
         _store(out, result)
         done[result["run"]] = result
         if bar is not None:
