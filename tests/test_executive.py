@@ -218,7 +218,7 @@ def test_after_leaving_the_boundary_an_acknowledge_lets_the_operator_drive_back(
     mission.write_text("name: fenced\nboundary: [{x: -1, y: -1}, {x: 6.4, y: -1}, {x: 6.4, y: 6}, {x: -1, y: 6}]\n"
                        "waypoints:\n  - {id: p1, x: 6.0, y: 0.0, heading_deg: 90}\n"
                        "  - {id: p2, x: 6.0, y: 5.0, heading_deg: 0}\n")
-    modes, faults = [], []
+    modes = []
 
     def observer(now, session, executive):
         modes.append((now, executive.mode.state))
