@@ -34,8 +34,7 @@ def chamber(flux: float, kappa: float, closure_s: float, seed: int, robot) -> tu
     host, device = serial_pair()
     c = robot.chamber
     spec = GasSpec(fluxes={"p": flux}, kappa_per_h=kappa)
-    sim = SimGasAnalyzer(device, spec, random.Random(seed), [("p", 0.0, 0.0)], c.volume_m3 / c.area_m2,
-                         c.air_temperature_c + 273.15, c.air_pressure_kpa * 1e3)
+    sim = SimGasAnalyzer.for_chamber(device, spec, random.Random(seed), [("p", 0.0, 0.0)], c)
     analyzer = GasAnalyzer(host, model="LI-7820")
     samples = []
     for k in range(int(closure_s) + 1):

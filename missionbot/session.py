@@ -98,10 +98,7 @@ def _open_gas(session: Session, scenario: Scenario, device: str, plots: list) ->
         from .sim.serial_pair import serial_pair
 
         port, device_end = serial_pair()
-        chamber = robot.chamber
-        sim.gas = SimGasAnalyzer(device_end, scenario.gas, sim.sensor_rng(), plots,
-                                 chamber.volume_m3 / chamber.area_m2, chamber.air_temperature_c + 273.15,
-                                 chamber.air_pressure_kpa * 1e3)
+        sim.gas = SimGasAnalyzer.for_chamber(device_end, scenario.gas, sim.sensor_rng(), plots, robot.chamber)
     else:
         port = open_port(device)
     return GasAnalyzer(port, robot.gas.gas, robot.gas.timeout_s, robot.gas.model)

@@ -3,7 +3,6 @@ each), then percentiles of parking error, heading RMSE, mission time and flux er
 and per parameter value, and PNG plots of the parameter sweeps."""
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
@@ -80,6 +79,3 @@ def _sweep_png(out: Path, column: str, runs, waypoints) -> Path:
     plt.close(fig)
     return path
 
-
-def summary_json(out: Path) -> dict:
-    return json.loads((out / "violations.json").read_text()) if (out / "violations.json").exists() else []

@@ -7,21 +7,23 @@ import itertools
 import logging
 import math
 import random
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
 from ..config import load_robot
+from ..scenario import FaultName
 from ..yamlsource import ConfigError, LocatedDict, LocatedList, bind, load_yaml
 
 logger = logging.getLogger(__name__)
 
 GPS_MODELS = ("standalone", "dgps", "rtk_float", "rtk_fixed", "perfect")
 SCENARIO_KEYS = ("gps_model", "compass_offset_deg", "slip", "gas_flux", "faults")
-# every fault kind a campaign may draw, with how its parameters are drawn
-FAULT_KINDS = ("heartbeat_loss", "master_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot",
-               "can_garbage", "can_rx_error", "bus_off", "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption",
-               "imu_stop", "imu_corruption", "gas_dropout", "gas_diag", "gas_restart", "test_truth_offset")
+# every fault kind a scenario knows a campaign may draw, but a pad lost (nobody would drive on);
+# by default all but the test-only one
+FAULT_KINDS = tuple(k for k in typing.get_args(FaultName) if k != "pad_loss")
+DEFAULT_FAULT_KINDS = [k for k in FAULT_KINDS if not k.startswith("test_")]
 LATCHING = {"heartbeat_loss", "master_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot",
             "bus_off"}  # an operator acknowledges these: the drawn pad script does
 
@@ -129,7 +131,7 @@ def _check_choice(path, at, where, key, value) -> None:
         random_spec = value.get("random") if isinstance(value, dict) else None
         if not isinstance(random_spec, dict):
             raise ConfigError(path, at, where, "{random: {count: [lo, hi], kinds: [...]}}")
-        count, kinds = random_spec.get("count", [0, 2]), random_spec.get("kinds", list(FAULT_KINDS[:-1]))
+        count, kinds = random_spec.get("count", [0, 2]), random_spec.get("kinds", DEFAULT_FAULT_KINDS)
         if not (isinstance(count, list) and len(count) == 2 and all(isinstance(c, int) for c in count)
                 and 0 <= count[0] <= count[1] <= 10):
             raise ConfigError(path, at, f"{where}.random.count", "[lo, hi] with 0 <= lo <= hi <= 10")
@@ -240,7 +242,7 @@ def draw_scenario(generators: dict, rng: random.Random, window_s: tuple[float, f
         spec = generators["faults"]["random"]
         lo, hi = spec.get("count", [0, 2])
         for _ in range(rng.randint(lo, hi)):
-            fault = _draw_fault(rng, rng.choice(spec.get("kinds", list(FAULT_KINDS[:-1]))), window_s)
+            fault = _draw_fault(rng, rng.choice(spec.get("kinds", DEFAULT_FAULT_KINDS)), window_s)
             faults.append(fault)
             if fault["kind"] in LATCHING:
                 end = fault["at_s"] + fault.get("duration_s", 0.0)

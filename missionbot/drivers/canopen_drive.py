@@ -238,10 +238,10 @@ class CanopenDrive:
             speed = wheels.left if side is Side.LEFT else wheels.right
             rpm = wheel_speed_to_motor_rpm(speed, self.robot.geometry, node.cfg.motor_direction)
             if self.rpm_override is not None:
-                rpm = self.rpm_override.get(side, 0.0) if motion else 0.0
+                rpm = self.rpm_override.get(side, 0.0)
             # a silent node may still be listening: it gets its zero too
             if node.nmt.state in (nmt.OPERATIONAL, nmt.LOST):
-                frame = node.command_frame(enable, rpm if motion else 0.0)
+                frame = node.command_frame(enable, rpm if motion else 0.0)  # the one gate on speed
                 self.last_sent[side] = frame
                 with contextlib.suppress(can.CanError):
                     node.send_command(*frame)

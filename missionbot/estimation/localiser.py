@@ -57,7 +57,6 @@ class Localiser:
         self.imu = imu
         self.wheels = wheels
         self.feedback_timeout_s = robot.can.feedback_timeout_ms / 1000.0
-        self.stale_odometry_ticks = 0  # ticks without a fresh reading from both wheels
         lever = tuple(robot.gps.lever_arm_m)
         self.ekf = PoseEstimator(EstimatorConfig(lever_arm=lever, learn_compass_offset=learn_compass_offset))
         self.log = LocaliserLog() if keep_log else None
@@ -79,7 +78,7 @@ class Localiser:
         if self._fresh(left, now) and self._fresh(right, now):
             odo = odometry(left, right, self.robot.geometry, t=now)
         else:  # one wheel's last word is old: no odometry at all (a stale wheel would read as a turn),
-            self.stale_odometry_ticks += 1  # and the filter is told its speed is now unobserved
+            # and the filter is told its speed is now unobserved
             self.ekf.motion_unobserved(now - self.now if self.now else 0.0)
         if odo is not None or imu is not None:
             self.ekf.update_motion(odo, imu)

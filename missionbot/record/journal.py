@@ -132,10 +132,6 @@ class Journal:
                             "VALUES (?, ?, ?, ?, ?, ?)",
                             [(measurement_id, s.t, s.time, s.diag, s.value, int(s.ok)) for s in samples])
 
-    def samples(self, measurement_id: int) -> list[tuple]:
-        return self.db.execute("SELECT t, instrument_time, diag, value, ok FROM samples WHERE measurement_id = ? "
-                               "ORDER BY t", (measurement_id,)).fetchall()
-
     def set_flux(self, measurement_id: int, f: FluxFields) -> None:
         self.db.execute("UPDATE measurements SET flux = ?, flux_se = ?, flux_method = ?, flux_n = ?, flux_r = ?, "
                         "flags = ?, true_flux = ? WHERE id = ?",
@@ -165,7 +161,8 @@ class Journal:
         return chain
 
     def measurements_of_runs(self, mission: str, run_ids: list[int]) -> list[dict]:
-        return [r for r in self.measurements(mission) if r["run_id"] in set(run_ids)]
+        runs = set(run_ids)
+        return [r for r in self.measurements(mission) if r["run_id"] in runs]
 
     def measurements(self, mission: str | None = None) -> list[dict]:
         query = "SELECT * FROM measurements" + (" WHERE mission = ?" if mission else "") + " ORDER BY id"

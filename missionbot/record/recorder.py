@@ -202,14 +202,13 @@ class Recorder:
                 self._set_time(f.t)
                 self.rec.log("log/events", rr.TextLog(f"{f.source}: {f.kind.value}: {f.text}", level="WARN"))
             self._faults = len(executive.faults)
-        told = [("estimator", [e.as_json() for e in localiser.ekf.events[self._events["estimator"]:]]
-                 if localiser is not None else []),
-                ("executive", executive.events[self._events["executive"]:])]
-        for source, new in told:  # gating episodes, holds, shifts, heading re-initialisations
-            for e in new:
+        told = (("estimator", localiser.ekf.events if localiser is not None else []), ("executive", executive.events))
+        for source, events in told:  # gating episodes, holds, shifts, heading re-initialisations
+            for e in events[self._events[source]:]:
+                e = e if isinstance(e, dict) else e.as_json()
                 self._set_time(e["t_s"])
                 self.rec.log("log/events", rr.TextLog(f"{e['kind']}: {e['text']}", level="INFO"))
-            self._events[source] += len(new)
+            self._events[source] = len(events)
         log = localiser.log if localiser is not None else None
         if log is not None and log.fix_count > self._fixes:
             new = min(log.fix_count - self._fixes, len(log.fixes))

@@ -65,6 +65,13 @@ class SimGasAnalyzer:
         self.diag_until = -1.0
         self.records = 0
 
+    @classmethod
+    def for_chamber(cls, port, spec: GasSpec, rng: random.Random, plots: list[tuple[str, float, float]],
+                    chamber) -> "SimGasAnalyzer":
+        """Sampling the headspace of the robot's chamber (its config: volume, area, air T and p)."""
+        return cls(port, spec, rng, plots, chamber.volume_m3 / chamber.area_m2, chamber.air_temperature_c + 273.15,
+                   chamber.air_pressure_kpa * 1e3)
+
     # -- the soil and the headspace ---------------------------------------------------------------
     def flux_at(self, x: float, y: float) -> tuple[str | None, float]:
         best = min(self.plots, key=lambda p: math.hypot(p[1] - x, p[2] - y), default=None)

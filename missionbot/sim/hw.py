@@ -38,10 +38,9 @@ class SimHardware:
                                     self.ports["gps"], self.robot.sensor_rng(), tuple(robot.gps.lever_arm_m))
             self.robot.imu = SimImu(self.ports["imu"], scenario.imu.rate_hz, self.robot.sensor_rng(),
                                     scenario.imu.compass_offset_deg)
-            chamber = robot.chamber  # no mission here: every plot has the scenario's default flux
-            self.robot.gas = SimGasAnalyzer(self.ports["gas"], scenario.gas, self.robot.sensor_rng(), [],
-                                            chamber.volume_m3 / chamber.area_m2, chamber.air_temperature_c + 273.15,
-                                            chamber.air_pressure_kpa * 1e3)
+            # no mission here: every plot has the scenario's default flux
+            self.robot.gas = SimGasAnalyzer.for_chamber(self.ports["gas"], scenario.gas, self.robot.sensor_rng(), [],
+                                                        robot.chamber)
         self._thread: threading.Thread | None = None
 
     def _tick(self, now: float) -> None:
