@@ -1,7 +1,7 @@
-# A small parameter sweep: the parking settle time and the Park & Kuipers k1 over the same seeds.
+# A small parameter sweep: Park & Kuipers' k1 on the demo mission, over the same three seeds.
 missions: [missions/demo.yaml]
-runs: 10
+runs: 3
 scenario:
   gps_model: [rtk_fixed, rtk_float]
   compass_offset_deg: {uniform: [0, 7]}
-params: {navigation.k1: [0.8, 1.0, 1.2], navigation.settle_s: [0.5, 1.0]}
+params: {navigation.k1: [0.8, 1.2]}

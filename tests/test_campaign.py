@@ -105,3 +105,16 @@ def test_a_bad_spec_is_refused_with_file_line_field(tmp_path, capsys, text, fiel
     path.write_text(text)
     assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
     assert f"{path}:{line}: {field}:" in capsys.readouterr().err
+
+
+def test_the_readme_campaign_line_as_written(tmp_path, monkeypatch, capsys):
+    """`missionbot campaign campaigns/sweep.yaml --out runs/sweep && missionbot campaign report runs/sweep`"""
+    (tmp_path / "campaigns").symlink_to(ROOT / "campaigns")
+    monkeypatch.chdir(tmp_path)
+    assert main(["validate", "campaigns/sweep.yaml"]) == 0
+    code = main(["campaign", "campaigns/sweep.yaml", "--out", "runs/sweep"])
+    assert code in (0, 1) and "campaign complete" in capsys.readouterr().out
+    assert main(["campaign", "report", "runs/sweep"]) == 0
+    text = capsys.readouterr().out
+    assert "6 runs" in text and "navigation.k1 = 0.8" in text and "navigation.k1 = 1.2" in text
+    assert (tmp_path / "runs" / "sweep" / "sweep-navigation.k1.png").exists()

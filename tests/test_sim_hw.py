@@ -34,9 +34,11 @@ class SimHw:
         return subprocess.run([sys.executable, "-m", "missionbot.cli", *argv], capture_output=True, text=True,
                               timeout=timeout, env=ENV, cwd=ROOT)
 
-    def run_args(self, tmp_path, name="s"):
-        mission = tmp_path / "hw.yaml"
-        mission.write_text(MISSION)
+    def run_args(self, tmp_path, name="s", mission=None):
+        """The README's line (`missionbot run MISSION --can … --gps … --imu … --gas …`), then where to write."""
+        if mission is None:
+            mission = tmp_path / "hw.yaml"
+            mission.write_text(MISSION)
         d = self.devices
         return ["run", str(mission), "--can", d["can"], "--gps", d["gps"], "--imu", d["imu"], "--gas", d["gas"],
                 "--db", str(tmp_path / "j.db"), "--no-record", "--summary", str(tmp_path / f"{name}.json")]
@@ -80,7 +82,7 @@ def test_two_runs_back_to_back_start_clean(sim_hw, tmp_path):
 
 def test_an_adapter_that_acknowledges_every_frame_and_takes_4_ms_for_each(sim_hw, tmp_path):
     hw = sim_hw("--ack", "--frame-ms", "4")
-    run = hw.command(*hw.run_args(tmp_path), timeout=120)
+    run = hw.command(*hw.run_args(tmp_path, mission="missions/short.yaml"), timeout=120)  # the README's mission
     assert run.returncode == 0, run.stderr + run.stdout
     data = _summary(tmp_path, "s")
     assert data["outcome"] == "completed"
