@@ -15,6 +15,7 @@ from missionbot.mission import load_mission
 from missionbot.run import RunOptions, run_mission
 from missionbot.scenario import load_scenario
 from missionbot.sim.pad import load_pad_script
+from missionbot.trials import frame_check
 from missionbot.yamlsource import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,10 +25,12 @@ SCENARIOS = ROOT / "scenarios"
 def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0):
     robot = load_robot()
     scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    checked = frame_check.observer(robot, then=observer)  # all wheels or none, at the frames received
     opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=scenario,
                       pad_script=load_pad_script(scenario.pad, robot.pad) if scenario.pad else None,
-                      observer=observer, max_sim_s=max_sim_s, record=False)
+                      observer=checked, max_sim_s=max_sim_s, record=False)
     summary = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot, opts)
+    assert checked.check.violations == [], checked.check.violations
     return summary
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import yaml
 
+from ..trials import frame_check
 from .spec import CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenario, mission_file, random_plots_yaml
 
 logger = logging.getLogger(__name__)
@@ -65,17 +66,6 @@ def execute(spec: CampaignSpec, task: RunTask, keep: Path | None = None) -> dict
     from ..sim.pad import load_pad_script
 
     files, drawn, label = prepare(spec, task)
-    one_wheel: list[str] = []
-
-    def observer(now, session, executive):
-        drive = session.drive
-        for side, frame in drive.last_sent.items():
-            if frame and frame[1] != 0:
-                others = [s for s, node in drive.nodes.items() if s is not side and node.power.state != "OperationEnabled"]
-                if others and len(one_wheel) < 5:
-                    one_wheel.append(f"t={now:.2f}: {side.value} commanded {frame[1]} rpm while "
-                                     f"{', '.join(s.value for s in others)} not enabled")
-
     result = {"run": task.run, "seed": task.seed, "mission": label, "scenario": drawn,
               "params": dict(task.params), "violations": [], "error": None}
     with tempfile.TemporaryDirectory() as tmp:
@@ -83,6 +73,7 @@ def execute(spec: CampaignSpec, task: RunTask, keep: Path | None = None) -> dict
         paths = write_files(files, folder)
         try:
             robot = apply_params(load_robot(spec.robot), task.params)
+            observer = frame_check.observer(robot)  # one_wheel: the frames the simulated controllers received
             scenario = load_scenario(paths["scenario"])
             pad = load_pad_script(scenario.pad, robot.pad) if scenario.pad else None
             summary = run_mission(load_mission(paths["mission"]), robot, RunOptions(
@@ -98,7 +89,7 @@ def execute(spec: CampaignSpec, task: RunTask, keep: Path | None = None) -> dict
     result.update(outcome=summary["outcome"], sim_time_s=summary["sim_time_s"],
                   estimator=summary["estimator"], waypoints=summary["waypoints"],
                   error=summary.get("error"), events=len(summary.get("events", [])))
-    result["violations"] = violations(summary, records, one_wheel)
+    result["violations"] = violations(summary, records, frame_check.one_wheel(observer.check))
     if keep is not None:
         (keep / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return result

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import struct
 from dataclasses import dataclass
+from typing import Protocol
 
 import can
 
@@ -63,10 +64,31 @@ class SimGen4Faults:
 
 
 class _PowerStage:
-    """The CiA 402 state, kept where tests and faults look for it (``power.state``)."""
+    """The CiA 402 state, kept where tests and faults look for it (``power.state``); every true
+    change is told to the controller's tap, if one listens."""
 
-    def __init__(self):
-        self.state = ps.NOT_READY
+    def __init__(self, on_change=None):
+        self._state = ps.NOT_READY
+        self.on_change = on_change
+
+    @property
+    def state(self) -> str:
+        return self._state
+
+    @state.setter
+    def state(self, new: str) -> None:
+        old, self._state = self._state, new
+        if new != old and self.on_change is not None:
+            self.on_change(old, new)
+
+
+class ControllerTap(Protocol):
+    """What a harness outside sim/ learns from a simulated controller: every RPDO it receives
+    (with the target velocity it carries, if mapped) and every true CiA 402 state change."""
+
+    def rpdo(self, controller: str, t: float, cob_id: int, target_rpm: int | None, operational: bool) -> None: ...
+
+    def state(self, controller: str, t: float, old: str, new: str) -> None: ...
 
 
 class SimGen4:
@@ -80,7 +102,8 @@ class SimGen4:
         self.faults = SimGen4Faults()
         self.od = ObjectDictionary(eds_path, node_id)
         self.sdo = SdoServer(lambda data: self._send(0x580 + node_id, data), self._sdo_read, self._sdo_write)
-        self.power = _PowerStage()
+        self.tap: ControllerTap | None = None  # set by a harness (missionbot.trials.frame_check)
+        self.power = _PowerStage(self._state_changed)
         self.drive = DriveTrain(geometry, params, current_limit_a)
         self.nmt_state = NMT_INITIALISING
         self.powered = False
@@ -181,10 +204,24 @@ class SimGen4:
                 self._compile_pdos()
             pdo = self._rx_dispatch.get(can_id)
             if pdo is not None:
+                if self.tap is not None:
+                    self._tap_rpdo(pdo, bytes(msg.data))
                 if self.nmt_state == NMT_OPERATIONAL:
                     self._receive_rpdo(pdo, bytes(msg.data))
             elif can_id == 0x700 + self.consumer_node and self.consumer_ms:
                 self._master_heard_at = self.hub.now()  # the bus clock: frames arrive between ticks too
+
+    def _state_changed(self, old: str, new: str) -> None:
+        if self.tap is not None:
+            self.tap.state(self.name, self.hub.now(), old, new)
+
+    def _tap_rpdo(self, pdo: _Pdo, data: bytes) -> None:
+        target = None
+        if len(data) >= pdo.packer.size:
+            for (index, _sub, _entry), value in zip(pdo.entries, pdo.packer.unpack_from(data)):
+                if index == TARGET_VELOCITY:
+                    target = value
+        self.tap.rpdo(self.name, self.hub.now(), pdo.cob_id, target, self.nmt_state == NMT_OPERATIONAL)
 
     def _nmt_command(self, command: int) -> None:
         if command in (NMT_RESET_NODE, NMT_RESET_COMMUNICATION):

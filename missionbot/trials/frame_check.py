@@ -1,0 +1,131 @@
+"""All wheels or none, judged at the frame level against the simulated controllers' truth.
+
+A tap on each simulated controller records every RPDO it receives and every true CiA 402 state
+change. The check never asks the drive what it believes: a nonzero target velocity that reaches
+any controller later than one tick plus one TPDO period after some controller truly left
+Operation Enabled (or before it ever got there) is a violation. That allowance is what the
+master cannot avoid: the state change is seen with the next TPDO, and acted on in the next tick."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+logger = logging.getLogger(__name__)
+
+ENABLED = "OperationEnabled"  # CiA 402's name, as the simulated controller reports its state
+MAX_VIOLATIONS = 20  # a broken gate breaks it every frame: the first few say enough
+
+
+@dataclass
+class Episode:
+    """One controller out of Operation Enabled, and the nonzero frames that reached any controller meanwhile."""
+
+    controller: str
+    left_at: float
+    back_at: float | None = None
+    last_nonzero_at: float | None = None  # the latest nonzero target any controller received meanwhile
+
+    @property
+    def latency_s(self) -> float:
+        return 0.0 if self.last_nonzero_at is None else self.last_nonzero_at - self.left_at
+
+
+@dataclass
+class FrameCheck:
+    """Attach to a simulated robot's controllers; read ``violations`` and ``worst_latency_s`` after the run."""
+
+    tick_s: float
+    tpdo_period_s: float
+    violations: list[str] = field(default_factory=list)
+    violation_count: int = 0
+    frames: int = 0
+    nonzero_frames: int = 0
+    episodes: list[Episode] = field(default_factory=list)
+    _open: dict[str, Episode] = field(default_factory=dict)
+    _controllers: list = field(default_factory=list)
+
+    @property
+    def allowance_s(self) -> float:
+        return self.tick_s + self.tpdo_period_s + 1e-6
+
+    def attach(self, controllers, now: float) -> FrameCheck:
+        """``controllers``: the simulated controllers (anything with ``name``, ``power.state`` and ``tap``).
+        A controller not in Operation Enabled now counts as having left it now."""
+        for controller in controllers:
+            controller.tap = self
+            self._controllers.append(controller)
+            if controller.power.state != ENABLED:
+                self._begin(controller.name, now)
+        return self
+
+    def detach(self) -> None:
+        for controller in self._controllers:
+            controller.tap = None
+
+    def _begin(self, name: str, t: float) -> None:
+        episode = Episode(name, t)
+        self._open[name] = episode
+        self.episodes.append(episode)
+        del self.episodes[:-1000]  # bounded: the worst is kept separately
+
+    # -- the tap ------------------------------------------------------------------------------
+    def state(self, controller: str, t: float, old: str, new: str) -> None:
+        if old == ENABLED and new != ENABLED:
+            self._begin(controller, t)
+        elif new == ENABLED and controller in self._open:
+            self._open.pop(controller).back_at = t
+
+    def rpdo(self, controller: str, t: float, cob_id: int, target_rpm: int | None, operational: bool) -> None:
+        self.frames += 1
+        if not target_rpm:
+            return
+        self.nonzero_frames += 1
+        for episode in self._open.values():
+            episode.last_nonzero_at = t
+            if t - episode.left_at > self.allowance_s:
+                self.violation_count += 1
+                if len(self.violations) < MAX_VIOLATIONS:
+                    self.violations.append(
+                        f"t={t:.3f}: {controller} received {target_rpm} rpm (0x{cob_id:03X}) "
+                        f"{(t - episode.left_at) * 1000:.0f} ms after {episode.controller} left Operation Enabled "
+                        f"(allowed {self.allowance_s * 1000:.0f} ms)")
+
+    # -- results ------------------------------------------------------------------------------
+    @property
+    def worst_latency_s(self) -> float:
+        """From a controller leaving Operation Enabled to the last nonzero frame any controller received meanwhile."""
+        return max((e.latency_s for e in self.episodes), default=0.0)
+
+    def as_json(self) -> dict:
+        return {"frames": self.frames, "nonzero_frames": self.nonzero_frames, "episodes": len(self.episodes),
+                "worst_latency_ms": round(self.worst_latency_s * 1000, 1), "allowance_ms": round(self.allowance_s * 1000, 1),
+                "violations": self.violation_count}
+
+
+def for_robot(robot) -> FrameCheck:
+    """The check with the robot's own tick and feedback TPDO period."""
+    tpdo_ms = (getattr(robot.can, "tpdo_periods_ms", None) or [25])[0]  # TPDO1 carries the statusword
+    return FrameCheck(1.0 / robot.can.command_rate_hz, tpdo_ms / 1000.0)
+
+
+def observer(robot, then=None):
+    """A run observer (``RunOptions.observer``) that attaches a check to the simulated robot at the
+    first control tick; the check is the returned observer's ``check`` attribute."""
+    check = for_robot(robot)
+
+    def observe(now, session, executive):
+        if not check._controllers and session.sim is not None:
+            check.attach(session.sim.controllers.values(), now)
+        if then is not None:
+            then(now, session, executive)
+
+    observe.check = check
+    return observe
+
+
+def one_wheel(check: FrameCheck, limit: int = 5) -> list[str]:
+    """The campaign's ``one_wheel`` violations of one run: the first few, and how many in all."""
+    out = check.violations[:limit]
+    if check.violation_count > len(out):
+        out.append(f"... {check.violation_count} frames in all")
+    return out

@@ -1,0 +1,64 @@
+"""The frame-level check of all wheels or none: it judges the frames the simulated controllers
+received against their true CiA 402 states, and it catches a drive whose gate is broken."""
+from pathlib import Path
+
+from missionbot.config import load_robot
+from missionbot.drivers import canopen_drive
+from missionbot.drivers.gen4_node import DriveNode
+from missionbot.mission import load_mission
+from missionbot.run import RunOptions, run_mission
+from missionbot.scenario import load_scenario
+from missionbot.sim.pad import load_pad_script
+from missionbot.trials import frame_check
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _run(tmp_path, name):
+    robot = load_robot()
+    scenario = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+    observer = frame_check.observer(robot)
+    summary = run_mission(load_mission(ROOT / "missions/demo.yaml"), robot, RunOptions(
+        db=str(tmp_path / "j.db"), scenario=scenario, pad_script=load_pad_script(scenario.pad, robot.pad),
+        observer=observer, max_sim_s=200.0, record=False))
+    return summary, observer.check
+
+
+def test_the_check_counts_from_the_true_state_change_with_one_tick_and_one_tpdo_allowed():
+    check = frame_check.FrameCheck(tick_s=0.05, tpdo_period_s=0.025)
+
+    class Controller:
+        def __init__(self, name):
+            self.name, self.tap = name, None
+            self.power = type("P", (), {"state": "OperationEnabled"})()
+
+    check.attach([Controller("left"), Controller("right")], 0.0)
+    check.rpdo("right", 1.0, 0x202, 100, True)
+    check.state("left", 2.0, "OperationEnabled", "SwitchOnDisabled")
+    check.rpdo("right", 2.07, 0x202, 100, True)  # inside the allowance: the master could not know
+    check.rpdo("right", 2.2, 0x202, 0, True)  # zero is always allowed
+    assert check.violations == []
+    check.rpdo("right", 2.08, 0x202, 100, True)
+    assert len(check.violations) == 1 and "left left Operation Enabled" in check.violations[0]
+    check.state("left", 3.0, "SwitchedOn", "OperationEnabled")
+    check.rpdo("right", 3.5, 0x202, 100, True)
+    assert check.violation_count == 1
+    assert abs(check.worst_latency_s - 0.08) < 1e-9
+
+
+def test_a_drive_with_its_gate_broken_fails_the_check(tmp_path, monkeypatch):
+    """Speed to every node that the executive asks for, whatever the nodes' states."""
+    plain = DriveNode.command_frame
+    monkeypatch.setattr(DriveNode, "command_frame", lambda self, enable, rpm: (plain(self, True, rpm)[0], int(rpm)))
+    monkeypatch.setattr(canopen_drive.CanopenDrive, "all_enabled", property(lambda self: True))
+    _summary, check = _run(tmp_path, "drive-disable")
+    assert check.violations, check.as_json()
+    assert "Operation Enabled" in check.violations[0]
+
+
+def test_the_real_drive_passes_it_over_a_reboot(tmp_path):
+    summary, check = _run(tmp_path, "controller-reboot")
+    assert summary["outcome"] == "completed"
+    assert check.nonzero_frames > 100 and check.episodes  # it saw motion, and the reboot
+    assert check.violations == []
+    assert check.worst_latency_s <= check.allowance_s
