@@ -99,7 +99,8 @@ def connect(robot: RobotConfig, spec_text: str | None, clock):
         hardware = SimHardware(robot).start()
         link = CanLink(hardware.robot.adapter, name="sim", stamp=clock.now, threaded=True)
     else:
-        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True)
+        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True,
+                       reopen_helps=spec.interface != "socketcan")  # the kernel restarts a socketcan bus-off
     try:
         yield link
     finally:

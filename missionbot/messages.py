@@ -80,6 +80,7 @@ class FaultKind(enum.Enum):
     CHAMBER = "chamber"
     COMMAND = "command"  # a behaviour asked for a non-finite speed
     MALFORMED_FRAME = "malformed_frame"  # a frame that could not be decoded (counted, ignored)
+    CAN_RX_DEAD = "can_rx_dead"  # the CAN receive thread cannot be kept alive: nothing is heard
 
 
 @dataclass(frozen=True)
@@ -100,10 +101,12 @@ class CanCounters:
     errors: int = 0
     recoveries: int = 0
     malformed: int = 0  # received, but no decoder could make sense of it
+    rx_restarts: int = 0  # the receive thread's loop restarted (a crash) or the thread started again
+    by_type: dict = field(default_factory=dict)  # errors by what they were (exception type, error frame class)
 
     def as_json(self) -> dict:
         return {"frames_tx": self.frames_tx, "frames_rx": self.frames_rx, "errors": self.errors,
-                "malformed": self.malformed}
+                "malformed": self.malformed, "rx_restarts": self.rx_restarts, "by_type": dict(self.by_type)}
 
 
 @dataclass

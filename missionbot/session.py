@@ -67,7 +67,8 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
         link = CanLink(sim.adapter, name="sim", stamp=clock.now)
     else:
         clock = WallClock()
-        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True)
+        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True,
+                       reopen_helps=spec.interface != "socketcan")  # the kernel restarts a socketcan bus-off
     runtime = Runtime(clock, keep_stats=keep_stats)
     if sim is not None:
         runtime.add("sim", PHYSICS_RATE_HZ, sim.tick)  # first, so the drive sees this tick's frames

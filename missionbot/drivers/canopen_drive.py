@@ -26,6 +26,7 @@ logger = logging.getLogger(__name__)
 
 NMT_START, NMT_PRE_OPERATIONAL, NMT_RESET_COMMUNICATION = 0x01, 0x80, 0x82
 RX_THREAD_POLL_S = 0.002
+FAULTS_KEPT = 1000
 MALFORMED_REPORT_S = 1.0  # a stream of bad frames is one warning a second per COB-ID, all counted
 
 
@@ -160,12 +161,13 @@ class CanopenDrive:
                 self.send_nmt(NMT_PRE_OPERATIONAL, node.cfg.node_id)
 
     # -- the tick ---------------------------------------------------------------------------
-    def _on_link_error(self, text: str) -> None:
-        self._record(Fault(self.now, "can", FaultKind.CAN_ERROR, text))
+    def _on_link_error(self, text: str, kind: FaultKind = FaultKind.CAN_ERROR) -> None:
+        self._record(Fault(self.now, "can", kind, text))
 
     def _record(self, fault: Fault) -> None:
         self.faults.append(fault)
         self.new_faults.append(fault)
+        del self.faults[:-FAULTS_KEPT]  # bounded: the executive keeps its own record
 
     def pump(self, now: float) -> None:
         """Everything the adapter has delivered; a frame no decoder can read is counted and dropped."""
@@ -216,10 +218,12 @@ class CanopenDrive:
         while every node is healthy and in Operation Enabled (all wheels or none), each send on
         its own, so one node's failure never costs another its frame."""
         self.pump(now)
+        receiver_failing = self.link.receiver_failing
         for node in self.nodes.values():
             if node.needs_configure:
                 self._reconfigure(node, now)
-            node.check_watchdog(now)
+            if not receiver_failing:  # nothing can be heard: the link tells it (can_rx_dead), not each node
+                node.check_watchdog(now)
             for fault in node.faults:
                 self._record(fault)
             node.faults.clear()

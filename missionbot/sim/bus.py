@@ -128,7 +128,9 @@ class SimAdapter(can.BusABC):
             text, self._pending_error = self._pending_error, None
             raise can.CanOperationError(text)
         if self.bus_off:
-            return can.Message(is_error_frame=True, timestamp=self.hub.now()), False
+            # as socketcan reports it (linux/can/error.h): CAN_ERR_BUSOFF in the id
+            return can.Message(arbitration_id=0x040, is_error_frame=True, dlc=8, data=bytes(8),
+                               timestamp=self.hub.now()), False
         if not timeout:  # polled from the tick: no lock needed, deque pops are atomic
             return (self._queue.popleft() if self._queue else None), False
         with self._ready:
