@@ -37,7 +37,8 @@ RX_QUEUE_FRAMES = 20000  # ~10 s of a busy 500 kbit/s bus: beyond it the oldest 
 RX_BACKOFF_MIN_S, RX_BACKOFF_MAX_S = 0.005, 0.25  # between restarts or failed receives; below the episode's quiet
 RX_DEAD_AFTER = 5  # crashes or deaths of the receiver in a row, without a frame between: it cannot be kept alive
 RX_FAILING_S = 1.0  # after a receiver's restart, silence is its fault this long (unless a frame comes)
-ERRORS_KEPT = 100  # errors waiting for the tick to report them (the rest are counted)
+ERRORS_KEPT = 100
+PULL_FRAMES = 1000  # lockstep: at most this many frames pulled after one send  # errors waiting for the tick to report them (the rest are counted)
 
 
 class CanLink(can.BusABC):
@@ -53,6 +54,8 @@ class CanLink(can.BusABC):
         self.taps: list[Callable[[can.Message], None]] = []
         self.on_error = on_error  # on_error(text, kind): a FaultKind, CAN_ERROR unless told otherwise
         self.reopen_helps = reopen_helps
+        # on the receive thread: a frame this takes (returns True) is handled at once, not queued
+        self.dispatch_now: Callable[[can.Message], bool] | None = None
         self.episodes = Episodes()
         self.rx_dead: str | None = None  # why the receiver cannot be kept alive, while it cannot
         self._last_reopen = float("-inf")
@@ -61,9 +64,11 @@ class CanLink(can.BusABC):
         self._inner: can.BusABC | None = opener()
         self.threaded = threaded
         self._queue: collections.deque[can.Message] = collections.deque()
+        self._pending: collections.deque[can.Message] = collections.deque()  # lockstep: pulled after a send
         self._ready = threading.Condition()
         self._errors: collections.deque[tuple[str, FaultKind]] = collections.deque(maxlen=ERRORS_KEPT)
         self._inner_lock = threading.RLock()
+        self._send_lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._reopen_requested = False
@@ -121,7 +126,7 @@ class CanLink(can.BusABC):
         if now - self._last_reopen < REOPEN_INTERVAL_S:
             return
         self._last_reopen = now
-        with self._inner_lock:
+        with self._inner_lock, self._send_lock:
             old, self._inner = self._inner, None
             try:
                 if old is not None:
@@ -157,7 +162,8 @@ class CanLink(can.BusABC):
         if not msg.timestamp:
             msg.timestamp = self._stamp()
         try:
-            inner.send(msg, timeout)
+            with self._send_lock:  # the tick and a recovery's worker both send
+                inner.send(msg, timeout)
         except (can.CanError, OSError, ValueError) as exc:
             if is_tx_queue_full(exc):  # the bus is busy or nobody acknowledges: a new handle changes nothing
                 self._count("ENOBUFS")
@@ -172,6 +178,21 @@ class CanLink(can.BusABC):
             raise can.CanOperationError(str(exc)) from exc
         self.counters.frames_tx += 1
         self._tap(msg)
+        if not self.threaded and self.dispatch_now is not None:
+            self._pull()
+
+    def _pull(self) -> None:
+        """Lockstep: what the simulated devices answered at once. SDO replies go to the client
+        now (no thread, no wall-clock wait); the rest waits in order for the tick's pump."""
+        for _ in range(PULL_FRAMES):
+            msg = self._recv_direct(0.0)
+            if msg is None:
+                return
+            if self.dispatch_now(msg):
+                self.counters.frames_rx += 1
+                self._tap(msg)
+            else:
+                self._pending.append(msg)
 
     # -- the supervised receive thread ----------------------------------------------------------
     def _start_receiver(self) -> None:
@@ -254,6 +275,11 @@ class CanLink(can.BusABC):
                 continue
             self._frame_arrived()
             msg.timestamp = self._stamp()
+            if self.dispatch_now is not None and self.dispatch_now(msg):
+                with self._count_lock:
+                    self.counters.frames_rx += 1
+                self._tap(msg)
+                continue
             with self._ready:
                 if len(self._queue) >= RX_QUEUE_FRAMES:
                     self._queue.popleft()
@@ -271,7 +297,7 @@ class CanLink(can.BusABC):
                 msg = self._queue.popleft() if self._queue else None
             self._report_errors()
         else:
-            msg = self._recv_direct(timeout)
+            msg = self._pending.popleft() if self._pending else self._recv_direct(timeout)
         if msg is None:
             return None, False
         self.counters.frames_rx += 1
@@ -281,8 +307,9 @@ class CanLink(can.BusABC):
     def clear_received(self) -> int:
         """Drop what the receive thread has queued (stale frames, before a bring-up waits for new ones)."""
         with self._ready:
-            dropped = len(self._queue)
+            dropped = len(self._queue) + len(self._pending)
             self._queue.clear()
+            self._pending.clear()
         return dropped
 
     def _recv_direct(self, timeout: float | None) -> can.Message | None:

@@ -12,7 +12,6 @@ import time
 
 import can
 import canopen
-from canopen.network import MessageListener
 
 from .. import gen4_objects as g4
 from ..config import RobotConfig
@@ -21,13 +20,26 @@ from ..kinematics import body_to_wheels, saturate, wheel_speed_to_motor_rpm
 from ..messages import DriveCommand, Fault, FaultKind, Side
 from .can_link import CanLink
 from .gen4_node import BringUpError, DriveNode
+from .node_recovery import NodeRecovery
 
 logger = logging.getLogger(__name__)
 
 NMT_START, NMT_PRE_OPERATIONAL, NMT_RESET_COMMUNICATION = 0x01, 0x80, 0x82
 RX_THREAD_POLL_S = 0.002
 FAULTS_KEPT = 1000
+LOCKSTEP_SDO_TIMEOUT_S = 0.001
 MALFORMED_REPORT_S = 1.0  # a stream of bad frames is one warning a second per COB-ID, all counted
+
+
+class _CountingListener(can.Listener):
+    """python-can's Notifier feeding canopen during a blocking exchange: a frame a decoder chokes
+    on is counted, and never kills the Notifier (its thread ends at the first exception)."""
+
+    def __init__(self, drive: "CanopenDrive"):
+        self.drive = drive
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.drive.deliver(msg)
 
 
 class CanopenDrive:
@@ -51,14 +63,30 @@ class CanopenDrive:
         self.zero_forced_ticks = 0
         self.rpm_override: dict[Side, float] | None = None  # commissioning: motor rpm per node
         self.outputs: dict[Side, dict[int, bool]] = {side: {} for side in Side}  # contactor outputs 2, 3
+        self.recovery = NodeRecovery(self)
+        if not link.threaded:  # lockstep: a simulated reply is there at once, or never (no wall-clock wait)
+            for node in self.nodes.values():
+                node.node.sdo.RESPONSE_TIMEOUT = LOCKSTEP_SDO_TIMEOUT_S
         link.on_error = self._on_link_error
+        link.dispatch_now = self._sdo_reply_now  # a recovery's SDO replies reach its worker at once
+
+    def _sdo_reply_now(self, msg: can.Message) -> bool:
+        """On the receive thread: SDO replies straight to the SDO client (it only queues them)."""
+        if 0x580 < msg.arbitration_id < 0x600 and not msg.is_remote_frame:
+            self.deliver(msg)
+            return True
+        return False
 
     # -- bring-up and shutdown (blocking) ----------------------------------------------------
     @contextlib.contextmanager
     def background_rx(self):
         """python-can's Notifier delivers frames while a blocking SDO exchange waits. Its receive
-        timeout is short because stopping it waits for the receive in progress to time out."""
-        notifier = can.Notifier(self.link, [MessageListener(self.network)], timeout=RX_THREAD_POLL_S)
+        timeout is short because stopping it waits for the receive in progress to time out.
+        Lockstep needs none: the link hands SDO replies over as the simulated devices answer."""
+        if not self.link.threaded:
+            yield
+            return
+        notifier = can.Notifier(self.link, [_CountingListener(self)], timeout=RX_THREAD_POLL_S)
         try:
             yield
         finally:
@@ -69,14 +97,21 @@ class CanopenDrive:
 
     def bring_up(self, now: float) -> None:
         self.now = now
+        stale = self.link.clear_received()  # queued since the adapter opened: no old boot-up may count
+        if stale:
+            logger.info("%d frames queued before bring-up dropped", stale)
         with self.background_rx():
             for node in self.nodes.values():
                 node.watching = False
                 node.now = now
                 node.booted.clear()
                 node.nmt.reset_sent()
+                node.reset_sent_at = self.link.now()
                 self.send_nmt(NMT_RESET_COMMUNICATION, node.cfg.node_id)
             deadline = time.monotonic() + self.cfg.bootup_timeout_s
+            if not self.link.threaded:  # lockstep: the simulated boot-ups are there already, or never come
+                self.pump(now)
+                deadline = time.monotonic()
             for node in self.nodes.values():
                 # subscribed before the reset went out, so a boot-up followed at once by a heartbeat
                 # is not missed; a heartbeat alone also proves the node alive after the timeout
@@ -85,7 +120,7 @@ class CanopenDrive:
                         raise BringUpError(f"{node.name} (node {node.cfg.node_id}): no boot-up within "
                                            f"{self.cfg.bootup_timeout_s} s")
             for node in self.nodes.values():
-                self._configure(node)
+                self.configure_node(node)
             self._send_master_heartbeat()
             for node in self.nodes.values():
                 self.send_nmt(NMT_START, node.cfg.node_id)
@@ -97,7 +132,7 @@ class CanopenDrive:
         self._next_heartbeat = now
         logger.info("drive up: %s", ", ".join(f"{n.name}={n.cfg.node_id}" for n in self.nodes.values()))
 
-    def _configure(self, node: DriveNode) -> None:
+    def configure_node(self, node: DriveNode) -> None:
         """SDO configuration; a controller left in Fault (the last run was killed, its master
         heartbeat consumer tripped) gets a fault reset, and the run is told."""
         try:
@@ -115,23 +150,6 @@ class CanopenDrive:
             raise BringUpError(f"{node.name} (node {node.cfg.node_id}): SDO: {exc}") from exc
         except canopen.SdoAbortedError as exc:
             raise BringUpError(f"{node.name} (node {node.cfg.node_id}): SDO abort: {exc}") from exc
-
-    def _reconfigure(self, node: DriveNode, now: float) -> None:
-        """A controller that rebooted while running: configured and started again (its fault stays
-        latched for the operator; it drives again only after the acknowledge)."""
-        node.needs_configure = False
-        node.watching = False
-        try:
-            with self.background_rx():
-                self._configure(node)
-                self.send_nmt(NMT_START, node.cfg.node_id)
-            logger.warning("%s: reconfigured after a reboot", node.name)
-        except BringUpError as exc:
-            node.needs_configure = True  # tried again next tick; its fault holds everything still
-            logger.warning("%s: reconfiguration failed: %s", node.name, exc)
-        node.power.machine.set_state(cia402.NOT_READY)
-        started = self.link.now()
-        node.last_heartbeat, node.last_feedback, node.watching = started, started, True
 
     def shutdown(self) -> None:
         """Zero, then the controllers' own watches disarmed over SDO (master-heartbeat consumer,
@@ -178,12 +196,15 @@ class CanopenDrive:
             msg = self.link.recv(0.0)
             if msg is None:
                 return
-            if msg.is_remote_frame:
-                continue
-            try:
-                self.network.notify(msg.arbitration_id, msg.data, msg.timestamp)
-            except Exception as exc:  # a short EMCY, a TPDO cut short, a callback's bug: never the run's end
-                self._malformed(msg, exc)
+            self.deliver(msg)
+
+    def deliver(self, msg: can.Message) -> None:
+        if msg.is_remote_frame:
+            return
+        try:
+            self.network.notify(msg.arbitration_id, msg.data, msg.timestamp)
+        except Exception as exc:  # a short EMCY, a TPDO cut short, a callback's bug: never the run's end
+            self._malformed(msg, exc)
 
     def _malformed(self, msg: can.Message, exc: Exception) -> None:
         self.link.counters.malformed += 1
@@ -221,7 +242,10 @@ class CanopenDrive:
         receiver_failing = self.link.receiver_failing
         for node in self.nodes.values():
             if node.needs_configure:
-                self._reconfigure(node, now)
+                self.recovery.request(node, now)  # off the tick: see the end of it
+            if node.malformed:
+                self.link.counters.malformed += node.malformed
+                node.malformed = 0
             if not receiver_failing:  # nothing can be heard: the link tells it (can_rx_dead), not each node
                 node.check_watchdog(now)
             for fault in node.faults:
@@ -254,6 +278,7 @@ class CanopenDrive:
                         node.send_outputs(self.outputs[side])
         for node in self.nodes.values():
             node.rearm()
+        self.recovery.step(now)  # a node being brought back: after this tick's frames went out
 
     def set_output(self, side: Side, output: int, on: bool) -> None:
         if output == 1:

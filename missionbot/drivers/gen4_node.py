@@ -59,6 +59,9 @@ class DriveNode:
         self.faults: list[Fault] = []  # new faults, drained by the drive each tick
         self._raised: set[FaultKind] = set()
         self.booted = threading.Event()
+        self.reset_sent_at = float("-inf")  # a boot-up stamped before our reset went out is stale
+        self.malformed = 0  # short TPDOs, unsolicited SDO replies: counted (the drive adds them to the link's)
+        self.unsolicited_sdo = 0
         self.needs_configure = False  # it rebooted while running: configure and start it again
         self.reset_requested = False
         self.wants_enabled = False  # the last command frame led toward Operation Enabled
@@ -66,6 +69,7 @@ class DriveNode:
         self.tick_period = 1.0 / can_cfg.command_rate_hz
         self.watching = False
         network.subscribe(0x700 + node_cfg.node_id, self._on_heartbeat)
+        network.subscribe(0x580 + node_cfg.node_id, self._on_sdo_reply)
         self.node.emcy.add_callback(self._on_emcy)
         self._power_values: dict = {}
         self._command_layout = None  # RPDO1 and RPDO2 as one struct each, once configured
@@ -76,14 +80,23 @@ class DriveNode:
     def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
         if not data:
             return  # malformed: ignored (the watchdog sees the silence)
-        self.last_heartbeat = timestamp or self.now  # when it arrived
+        arrived = timestamp or self.now
+        self.last_heartbeat = arrived  # when it arrived
         if data[0] == 0x00:
-            self.booted.set()
+            if arrived >= self.reset_sent_at:
+                self.booted.set()
             if self.watching:
                 self._fault(FaultKind.NMT_STATE, "controller rebooted (boot-up seen while running)")
                 self.needs_configure = True
         if self.nmt.heard(data[0]) and self.watching and self.nmt.state != nmt.OPERATIONAL:
+            # heard outside Operational, boot-up or not: brought back (reset, configure, start)
             self._fault(FaultKind.NMT_STATE, f"NMT state {self.nmt.state}")
+            self.needs_configure = True
+
+    def _on_sdo_reply(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if not self.sdo_lock.locked():  # nobody asked: canopen drops it at the next request
+            self.unsolicited_sdo += 1
+            self.malformed += 1
 
     def _on_emcy(self, error) -> None:
         report = decode_emcy(self.cfg.node_id, error, self.now)
@@ -101,8 +114,10 @@ class DriveNode:
         if layout is None:  # decode_raw directly: Variable.raw logs and formats on every read
             values = {(var.index, var.subindex): var.od.decode_raw(var.data) for var in pdo_map}
         elif len(pdo_map.data) < layout.packer.size:
-            logger.warning("%s: %s frame of %d bytes, %d mapped: ignored", self.name, pdo_map.name,
-                           len(pdo_map.data), layout.packer.size)
+            self.malformed += 1
+            if self.malformed == 1 or self.malformed % 1000 == 0:
+                logger.warning("%s: %s frame of %d bytes, %d mapped: ignored (%d so far)", self.name, pdo_map.name,
+                               len(pdo_map.data), layout.packer.size, self.malformed)
             return
         else:
             values = layout.unpack(pdo_map.data)
@@ -165,6 +180,7 @@ class DriveNode:
                 self.node.tpdo.read()
         self._check_mapping()
         for pdo_map in self.node.tpdo.map.values():
+            pdo_map.callbacks.clear()  # configured again after a reboot: one decode per frame, not one more each time
             if pdo_map.enabled:
                 pdo_map.add_callback(functools.partial(self._on_tpdo, pdo_layout(pdo_map)))
         self._command_layout = pdo_layout(self.node.rpdo[1])
