@@ -160,8 +160,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         drive.bring_up(session.clock.now())
         session.runtime.add("localiser", robot.can.command_rate_hz, localiser.tick)
         session.runtime.add("control", robot.can.command_rate_hz, control)
-        if not stopped_by:
-            session.runtime.run(until=lambda now: runner.finished, duration=opts.max_sim_s)
+        if not stopped_by:  # a signal from here on is seen at the next tick, even before run() starts
+            session.runtime.run(until=lambda now: runner.finished or bool(stopped_by), duration=opts.max_sim_s)
         outcome = {"Done": "completed", "Failed": "failed"}.get(runner.state, "aborted")
         if stopped_by and not runner.finished:
             outcome = "interrupted"
@@ -170,14 +170,19 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         logger.error("run failed: %s", exc)
         error = str(exc)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        drive.set_command(drive.command.stop(), False)
-        with contextlib.suppress(Exception):  # the zero goes out before the controllers are stood down
-            drive.tick(session.clock.now())
-        session.close()
-        journal.end_run(run_id, outcome)
-        journal.close()
+        if previous:  # stopping now: a second Ctrl-C must not cut the disarm short
+            for sig in previous:
+                signal.signal(sig, _stopping_already)
+        try:
+            drive.set_command(drive.command.stop(), False)
+            with contextlib.suppress(Exception):  # the zero goes out before the controllers are stood down
+                drive.tick(session.clock.now())
+            session.close()
+        finally:
+            journal.end_run(run_id, outcome)
+            journal.close()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     summary = summary_of(outcome)
     if error:
         summary["error"] = error
@@ -185,6 +190,10 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         recorder.finish(session.clock.now(), summary, mission)
         _write_summary(recorder, summary)
     return summary
+
+
+def _stopping_already(signum, _frame) -> None:
+    logger.warning("%s: stopping already (zero, disarm, pre-operational); wait", signal.Signals(signum).name)
 
 
 RUNNING = "running"  # the outcome in the summary a run keeps beside its recording until it ends

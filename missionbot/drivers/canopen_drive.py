@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import threading
 import time
 
 import can
@@ -155,7 +156,13 @@ class CanopenDrive:
         """Zero, then the controllers' own watches disarmed over SDO (master-heartbeat consumer,
         RPDO timeout) while our heartbeat still runs, then disable and pre-operational: the next
         run finds them clean. Safe to call more than once; a dead bus costs at most the SDO timeouts."""
-        was_up = [node for node in self.nodes.values() if node.watching]
+        now = self.link.now()
+        # a node not heard lately is dead or gone: no SDO waits on it (the live one would trip meanwhile)
+        was_up = [node for node in self.nodes.values() if node.watching and node.last_heartbeat is not None
+                  and now - node.last_heartbeat < self.cfg.heartbeat_consumer_ms / 1000.0]
+        skipped = [node.name for node in self.nodes.values() if node.watching and node not in was_up]
+        if skipped:
+            logger.warning("shutdown: %s not heard lately: not disarmed", ", ".join(skipped))
         for node in self.nodes.values():
             node.watching = False
             with contextlib.suppress(can.CanError):
@@ -163,7 +170,7 @@ class CanopenDrive:
         if was_up:
             with contextlib.suppress(can.CanError):
                 self._send_master_heartbeat()
-            with self.background_rx():
+            with self.background_rx(), self._heartbeat_meanwhile():
                 for node in was_up:
                     try:
                         node.sdo_write(g4.HEARTBEAT_CONSUMER, 1, 0)
@@ -177,6 +184,28 @@ class CanopenDrive:
         with contextlib.suppress(can.CanError):
             for node in self.nodes.values():
                 self.send_nmt(NMT_PRE_OPERATIONAL, node.cfg.node_id)
+
+    @contextlib.contextmanager
+    def _heartbeat_meanwhile(self):
+        """Our heartbeat each period while a blocking exchange waits (a real adapter's; in lockstep
+        no time passes). The controllers' watches stay armed until their disarm is written."""
+        if not self.link.threaded:
+            yield
+            return
+        done = threading.Event()
+
+        def beat():
+            while not done.wait(self.cfg.master_heartbeat_ms / 1000.0):
+                with contextlib.suppress(can.CanError):
+                    self._send_master_heartbeat()
+
+        worker = threading.Thread(target=beat, name="master heartbeat (shutdown)", daemon=True)
+        worker.start()
+        try:
+            yield
+        finally:
+            done.set()
+            worker.join(timeout=1.0)
 
     # -- the tick ---------------------------------------------------------------------------
     def _on_link_error(self, text: str, kind: FaultKind = FaultKind.CAN_ERROR) -> None:

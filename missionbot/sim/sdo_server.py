@@ -30,7 +30,7 @@ class SdoServer:
     def __init__(self, send: Callable[[bytes], None], read: Callable[[int, int], bytes],
                  write: Callable[[int, int, bytes], None]):
         self.send, self.read, self.write = send, read, write
-        self._download: tuple[int, int, bytearray, int] | None = None  # index, sub, data, toggle
+        self._download: tuple | None = None  # index, sub, data, toggle, announced size (or None)
         self._upload: tuple[int, int, bytes, int] | None = None
 
     def _abort(self, index: int, sub: int, code: int) -> None:
@@ -70,22 +70,27 @@ class SdoServer:
             self.write(index, sub, bytes(data[4:4 + size]))
             self._download = None
         else:
-            self._download = (index, sub, bytearray(), 0)
+            announced = struct.unpack_from("<I", data, 4)[0] if sized else None
+            self._download = (index, sub, bytearray(), 0, announced)
         self.send(struct.pack("<BHB4x", 0x60, index, sub))
 
     def _download_segment(self, command: int, data: bytes) -> None:
         if self._download is None:
             raise SdoAbort(ABORT_COMMAND)
-        index, sub, buffer, toggle = self._download
+        index, sub, buffer, toggle, announced = self._download
         if (command >> 4) & 1 != toggle:
             raise SdoAbort(ABORT_TOGGLE)
         buffer.extend(data[1:8 - ((command >> 1) & 0x07)])
-        self.send(bytes([0x20 | (toggle << 4)]) + bytes(7))
-        if command & 0x01:  # the last segment
+        if announced is not None and len(buffer) > announced:
+            raise SdoAbort(ABORT_LENGTH)
+        if command & 0x01:  # the last segment: acknowledged only once the write has succeeded
+            if announced is not None and len(buffer) != announced:
+                raise SdoAbort(ABORT_LENGTH)
+            self.write(index, sub, bytes(buffer))  # an SdoAbort here is the answer instead
             self._download = None
-            self.write(index, sub, bytes(buffer))
         else:
-            self._download = (index, sub, buffer, toggle ^ 1)
+            self._download = (index, sub, buffer, toggle ^ 1, announced)
+        self.send(bytes([0x20 | (toggle << 4)]) + bytes(7))
 
     def _initiate_upload(self, index: int, sub: int) -> None:
         value = self.read(index, sub)
