@@ -56,8 +56,17 @@ class CanConfig:
     feedback_timeout_ms: int = 250
     bootup_timeout_s: float = 3.0
     sdo_timeout_s: float = 0.5
+    enable_timeout_s: float = 1.0  # commanded toward Operation Enabled this long without it: a fault (precharge)
+    tpdo_periods_ms: list[int] = field(default_factory=lambda: [25, 100, 100])  # TPDO1 (feedback), 2, 3
+    rpdo_timeout_scheme: int = 2  # 0x5902: 0 none, 2 inhibit drive after 500 ms without an RPDO
 
     def validate(self):
+        from .can_timing import check_can_timing  # the cross-checks live beside their reasons
+
+        problem = self._validate_basic()
+        return problem or check_can_timing(self)
+
+    def _validate_basic(self):
         if not 1 <= self.master_node_id <= 127:
             return "master_node_id", "must be 1..127"
         if self.left.node_id == self.right.node_id:
@@ -239,6 +248,17 @@ class PadConfig:
 
 
 @dataclass(frozen=True)
+class RuntimeConfig:
+    priority: int = 20  # SCHED_FIFO priority asked for with --realtime
+    lock_memory: bool = True  # mlockall, so that no page fault stalls the loop
+
+    def validate(self):
+        if not 1 <= self.priority <= 99:
+            return "priority", "SCHED_FIFO priority must be within 1..99"
+        return None
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     name: str
     geometry: Geometry
@@ -251,6 +271,7 @@ class RobotConfig:
     pad: PadConfig = field(default_factory=PadConfig)
     gas: GasConfig = field(default_factory=GasConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
+    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)  # with --realtime: priority and memory lock
     source: Optional[str] = None  # set by load_robot, not read from the file
 
     @property

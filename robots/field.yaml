@@ -17,6 +17,9 @@ can:
   controller_consumer_ms: 300
   heartbeat_consumer_ms: 250
   feedback_timeout_ms: 250
+  enable_timeout_s: 1.0      # toward Operation Enabled this long without it: a fault (a slow precharge: raise it)
+  tpdo_periods_ms: [25, 100, 100]   # TPDO1 feedback, TPDO2 and TPDO3 power readings
+  rpdo_timeout_scheme: 2     # 0x5902: the controller inhibits drive 500 ms after the last command
 limits:
   max_speed_mps: 1.5
   max_accel_mps2: 0.8
@@ -68,3 +71,4 @@ navigation:                  # Park & Kuipers gains and precision parking
   park_speed_mps: 0.25
   settle_s: 1.0
   staging_m: 1.0
+runtime: {priority: 20, lock_memory: true}   # with --realtime: SCHED_FIFO and mlockall where permitted

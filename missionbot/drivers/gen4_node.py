@@ -21,9 +21,6 @@ from .pdo_layout import pdo_layout
 
 logger = logging.getLogger(__name__)
 
-FEEDBACK_PERIOD_MS = 25  # TPDO1, 40 Hz
-ENABLE_TIMEOUT_S = 1.0  # commanded toward Operation Enabled this long without getting there: a fault
-POWER_PERIOD_MS = 100  # TPDO2 and TPDO3, 10 Hz
 _POWER_SCALE = {
     (g4.MOTOR_CURRENTS, g4.IQ_SUB): g4.CURRENT_SCALE, (g4.MOTOR_CURRENTS, g4.ID_SUB): g4.CURRENT_SCALE,
     (g4.BATTERY, g4.BATTERY_CURRENT_SUB): g4.CURRENT_SCALE, (g4.BATTERY, g4.CAPACITOR_VOLTAGE_SUB): g4.VOLTAGE_SCALE,
@@ -171,7 +168,7 @@ class DriveNode:
         self.sdo_write(g4.HEARTBEAT_PRODUCER, 0, c.node_heartbeat_ms)
         self.sdo_write(g4.HEARTBEAT_CONSUMER, 1, (c.master_node_id << 16) | c.controller_consumer_ms)
         self.sdo_write(g4.MODES_OF_OPERATION, 0, g4.VELOCITY_MODE)
-        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, 2)
+        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, c.rpdo_timeout_scheme)
         with self.sdo_lock:
             if c.pdo_mapping == "write":
                 self._write_mapping()
@@ -200,7 +197,8 @@ class DriveNode:
                 pdo_map.trans_type = 255
                 pdo_map.enabled = bool(entries)
                 if pdos is self.node.tpdo and entries:
-                    pdo_map.event_timer = FEEDBACK_PERIOD_MS if number == 1 else POWER_PERIOD_MS
+                    periods = self.can_cfg.tpdo_periods_ms  # TPDO1 feedback, then power (robot config can:)
+                    pdo_map.event_timer = periods[min(number, len(periods)) - 1]
             pdos.save()
 
     def _check_mapping(self) -> None:
@@ -229,9 +227,9 @@ class DriveNode:
         if self.wants_enabled and self.power.state != cia402.ENABLED:
             if self._enable_asked_at is None:
                 self._enable_asked_at = now
-            elif now - self._enable_asked_at > ENABLE_TIMEOUT_S:
+            elif now - self._enable_asked_at > self.can_cfg.enable_timeout_s:
                 self._enable_asked_at = None
-                self._fault(FaultKind.DRIVE_STATE, f"did not reach Operation Enabled within {ENABLE_TIMEOUT_S:.0f} s "
+                self._fault(FaultKind.DRIVE_STATE, f"did not reach Operation Enabled within {self.can_cfg.enable_timeout_s:g} s "
                                                    f"(stays {self.power.state})")
         else:
             self._enable_asked_at = None
