@@ -36,7 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--gas", dest="gas_device", default=None,
                      help="gas analyzer device or URL, or none (default: the robot's)")
     run.add_argument("--seed", type=int, default=1)
-    run.add_argument("--realtime", action="store_true", help="run the simulation on the wall clock")
+    run.add_argument("--realtime", action="store_true",
+                     help="the wall clock (a simulation too), and SCHED_FIFO + mlockall where permitted (robot runtime:)")
     run.add_argument("--scenario", default=None)
     run.add_argument("--summary", default=None, help="write the run summary JSON here")
     run.add_argument("--can-log", default=None, help="write CAN traffic (.log candump, .asc, .blf)")

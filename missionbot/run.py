@@ -134,6 +134,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "waypoints": [r.as_json() for r in runner.results],
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
+            "realtime": session.realtime.as_json(),
             "drive_notes": list(drive.notes),
             "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,

@@ -18,6 +18,8 @@ from .drivers.imu_3dmgx3 import CMD_EULER, CMD_EULER_RATES, Imu3dmGx3, ImuMounti
 from .estimation.geodesy import LocalFrame
 from .estimation.localiser import Localiser
 from .messages import Side
+from .realtime import RealtimeGrant
+from .realtime import ask as ask_realtime
 from .runtime import Runtime
 from .scenario import Scenario
 
@@ -36,6 +38,7 @@ class Session:
     localiser: Localiser | None = None
     gas: GasAnalyzer | None = None  # the trace gas analyzer, where one is configured
     closers: list = field(default_factory=list)
+    realtime: RealtimeGrant = RealtimeGrant("SCHED_OTHER", 0, False)  # what --realtime was granted
 
     def close(self) -> None:
         try:
@@ -55,6 +58,8 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
     and the localiser; ``frame``: the mission's local frame (else the simulated field's, or the
     first fix); ``plots``: (id, x, y) of the mission's waypoints, where a simulated soil has its fluxes."""
     spec = parse_can_spec(can_spec or robot.can.spec)
+    # before any thread starts, so that the receive thread runs at the loop's priority too
+    grant = ask_realtime(robot.runtime.priority, robot.runtime.lock_memory) if realtime else None
     scenario = scenario or Scenario()
     slip = slip or scenario.wheels.slip
     sim = None
@@ -74,6 +79,8 @@ def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: b
         runtime.add("sim", PHYSICS_RATE_HZ, sim.tick)  # first, so the drive sees this tick's frames
     drive = CanopenDrive(link, robot)
     session = Session(robot, spec, clock, runtime, link, drive, sim)
+    if grant is not None:
+        session.realtime = grant
     if can_log:
         writer = can.Logger(str(can_log))
         link.taps.append(writer.on_message_received)
