@@ -83,7 +83,17 @@ def garbage_frames_lost() -> dict:
 
 
 def main() -> None:
+    import sys
+
     figures = {}
+    if "--supervision" in sys.argv[1:]:  # only the figures of the drive on real adapters (drive_supervision.py)
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from drive_supervision import figures as supervision
+
+        figures.update(supervision())
+        for key, value in figures.items():
+            print(f"{key:40s} {value:.3f}" if isinstance(value, float) else f"{key:40s} {value}")
+        return
     figures.update(lockstep())
     figures["demo_speedup_norecord"] = sim_speedup(record=False)
     figures.update(heartbeat_reaction())
