@@ -113,3 +113,44 @@ def test_a_reboot_s_reconfiguration_never_starves_the_healthy_node(robot):
     finally:
         link.shutdown()
         hardware.stop()
+
+
+def test_lockstep_bring_up_never_waits_on_the_wall_clock(robot):
+    """A controller that does not answer fails the bring-up at once in simulated time: an
+    overloaded campaign worker cannot fail a run that would then not replay."""
+    import pytest
+
+    from missionbot.drivers.gen4_node import BringUpError
+    from missionbot.session import open_session
+
+    s = open_session(robot, "sim")
+    try:
+        s.sim.controller(Side.LEFT).silent = True
+        start = time.monotonic()
+        with pytest.raises(BringUpError):
+            s.drive.bring_up(s.clock.now())
+        assert time.monotonic() - start < 0.5  # not the 3 s boot-up timeout nor 0.5 s SDO timeouts
+    finally:
+        s.close()
+
+
+def test_a_malformed_frame_during_a_threaded_bring_up_is_counted(robot):
+    hardware = SimHardware(robot).start()
+    left = hardware.robot.controller(Side.LEFT)
+    plain = left._reset
+
+    def reset_then_short_emcy(now, application):
+        plain(now, application)
+        left._send(0x081, b"\x00")  # an EMCY of one byte
+
+    left._reset = reset_then_short_emcy
+    clock = WallClock()
+    link = CanLink(hardware.robot.adapter, name="sim", stamp=clock.now, threaded=True)
+    try:
+        drive = CanopenDrive(link, robot)
+        drive.bring_up(clock.now())
+        assert link.counters.malformed >= 1
+        assert any(f.kind is FaultKind.MALFORMED_FRAME for f in drive.faults)
+    finally:
+        link.shutdown()
+        hardware.stop()

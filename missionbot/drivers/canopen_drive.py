@@ -124,6 +124,7 @@ class CanopenDrive:
                 self.configure_node(node)
             self._send_master_heartbeat()
             for node in self.nodes.values():
+                node.started_at = self.link.now()
                 self.send_nmt(NMT_START, node.cfg.node_id)
         started = self.link.now()  # the watchdog counts from here, not from the start of a slow bring-up
         for node in self.nodes.values():

@@ -57,6 +57,7 @@ class DriveNode:
         self._raised: set[FaultKind] = set()
         self.booted = threading.Event()
         self.reset_sent_at = float("-inf")  # a boot-up stamped before our reset went out is stale
+        self.started_at = float("-inf")  # when we last sent it NMT start
         self.malformed = 0  # short TPDOs, unsolicited SDO replies: counted (the drive adds them to the link's)
         self.unsolicited_sdo = 0
         self.needs_configure = False  # it rebooted while running: configure and start it again
@@ -85,7 +86,8 @@ class DriveNode:
             if self.watching:
                 self._fault(FaultKind.NMT_STATE, "controller rebooted (boot-up seen while running)")
                 self.needs_configure = True
-        if self.nmt.heard(data[0]) and self.watching and self.nmt.state != nmt.OPERATIONAL:
+        if self.nmt.heard(data[0]) and self.watching and self.nmt.state != nmt.OPERATIONAL \
+                and arrived > self.started_at:  # one sent before our NMT start reached it says nothing
             # heard outside Operational, boot-up or not: brought back (reset, configure, start)
             self._fault(FaultKind.NMT_STATE, f"NMT state {self.nmt.state}")
             self.needs_configure = True

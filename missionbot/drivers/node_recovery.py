@@ -94,6 +94,7 @@ class NodeRecovery:
         node, drive = rec.node, self.drive
         try:
             drive.configure_node(node)
+            node.started_at = drive.link.now()
             drive.send_nmt(NMT_START, node.cfg.node_id)
             rec.done = True
         except (BringUpError, canopen.SdoCommunicationError, canopen.SdoAbortedError, can.CanError) as exc:
