@@ -128,7 +128,7 @@ def test_an_unplugged_adapter_is_one_fault_per_episode_and_does_not_spin():
     told = []
 
     def opener():
-        if adapter.unplugged and len(told) >= 0 and opened:
+        if adapter.unplugged and opened:
             raise serial.SerialException(errno.ENOENT, "could not open port /dev/ttyACM0")
         opened.append(1)
         return adapter

@@ -117,7 +117,7 @@ class CanopenDrive:
                 # subscribed before the reset went out, so a boot-up followed at once by a heartbeat
                 # is not missed; a heartbeat alone also proves the node alive after the timeout
                 if not node.booted.wait(max(0.0, deadline - time.monotonic())):
-                    if node.last_heartbeat is None:
+                    if node.last_heartbeat is None or node.last_heartbeat < node.reset_sent_at:
                         raise BringUpError(f"{node.name} (node {node.cfg.node_id}): no boot-up within "
                                            f"{self.cfg.bootup_timeout_s} s")
             for node in self.nodes.values():
