@@ -41,7 +41,7 @@ def reboot_gap(trials: int = 3) -> dict:
     """slcan over a pty, every frame acknowledged, 4 ms a frame (a slow USB adapter): the right
     controller reboots; the left one's RPDOs as its own tap records them, wall clock."""
     robot = load_robot()
-    gaps, durations = [], []
+    gaps, before_gaps, durations = [], [], []
     for _ in range(trials):
         hardware = SimHardware(robot, pty=True, ack=True, frame_ms=4).start()
         clock = WallClock()
@@ -70,10 +70,13 @@ def reboot_gap(trials: int = 3) -> dict:
             _tick_for(drive, clock, 0.3)
             during = [t for t in received if t >= rebooted]
             gaps.append(max(b - a for a, b in zip(during, during[1:])))
+            before = [t for t in received if t < rebooted]
+            before_gaps.append(max(b - a for a, b in zip(before, before[1:])))
         finally:
             link.shutdown()
             hardware.stop()
-    return {"reboot_healthy_node_gap_ms_max": max(gaps) * 1000, "reboot_recovery_s_median": statistics.median(durations),
+    return {"reboot_healthy_node_gap_ms_max": max(gaps) * 1000,
+            "no_reboot_healthy_node_gap_ms_max": max(before_gaps) * 1000,  # the same loop's jitter, for comparison "reboot_recovery_s_median": statistics.median(durations),
             "reboot_trials": trials, "tick_ms": 1000.0 / robot.can.command_rate_hz}
 
 
