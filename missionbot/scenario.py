@@ -16,10 +16,10 @@ logger = logging.getLogger(__name__)
 FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
                     "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption", "imu_stop", "imu_corruption",
                     "pad_loss", "gas_dropout", "gas_diag", "gas_restart", "drive_disable", "controller_reboot",
-                    "can_garbage", "test_truth_offset"]  # the last for tests of the campaign's invariant checks
+                    "can_garbage", "gas_stall", "test_truth_offset"]  # the last for tests of the campaign's invariant checks
 GpsModel = Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"]
 NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot"}
-NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "drive_disable", "can_garbage"}
+NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "drive_disable", "can_garbage", "gas_stall"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,8 @@ class GasSpec:
     default_flux: float = 20.0
     kappa_per_h: float = 1.0
     fluxes: dict[str, float] = field(default_factory=dict)
+    clock_offset_s: float = 0.0  # the analyzer's clock ahead of the robot's
+    clock_drift_ppm: float = 0.0
 
     def validate(self):
         if self.ambient_ppb <= 0:

@@ -40,6 +40,16 @@ class FluxResult:
     curve: dict = field(default_factory=dict)  # t_s, ppb and the selected fit's ppb, for the report
 
 
+def instrument_seconds(samples: list[Sample]) -> list[float]:
+    """The samples' instrument times on the loop clock by one offset (the median of the driver's
+    mapping over the series): their spacing is the analyzer's own, whatever the serial line did."""
+    if not samples:
+        return []
+    offsets = sorted(s.t - s.time for s in samples)
+    offset = offsets[len(offsets) // 2]
+    return [s.time + offset for s in samples]
+
+
 def compute_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig, gas: GasConfig,
                  series_id: str) -> FluxResult:
     from ..flux import SeriesError, detection_limit, flux_of
@@ -49,7 +59,7 @@ def compute_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig
     setup = ChamberSetup(chamber.volume_m3, chamber.area_m2, chamber.air_pressure_kpa * 1e3,
                          chamber.air_temperature_c + 273.15, chamber.dead_band_s)
     try:
-        series = chamber_series(series_id, [s.t for s in samples], [s.value for s in samples],
+        series = chamber_series(series_id, instrument_seconds(samples), [s.value for s in samples],
                                 [s.ok for s in samples], closure_t, setup)
     except SeriesError as exc:
         logger.warning("%s: no flux: %s", series_id, exc)

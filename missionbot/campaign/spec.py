@@ -267,6 +267,8 @@ def _draw_fault(rng: random.Random, kind: str, window_s) -> dict:
         size, angle = rng.uniform(1.0, 2.0), rng.uniform(0.0, 2 * math.pi)
         f.update(dx_m=round(size * math.cos(angle), 3), dy_m=round(size * math.sin(angle), 3),
                  duration_s=round(rng.uniform(3.0, 60.0), 3))
+    elif kind == "gas_stall":
+        f["duration_s"] = round(rng.uniform(1.0, 5.0), 3)
     elif kind in ("gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "bus_off"):
         f["duration_s"] = round(rng.uniform(0.3, 1.5) if kind == "bus_off" else rng.uniform(2.0, 20.0), 3)
     elif kind == "gps_quality":

@@ -128,9 +128,40 @@ class LicorParser:
         return GasReading(now, seconds + nanoseconds * 1e-9, diag, values, ok, remark)
 
 
+class InstrumentClock:
+    """The analyzer's own clock mapped onto the loop's: loop = instrument + offset, where the
+    offset is the least (arrival − instrument time) seen over a sliding window of the run.
+
+    A record can arrive late (a serial stall, a burst after it) but never early, so the least
+    latency is the honest offset: a stall or a burst raises a record's arrival offset and changes
+    nothing. The window (by instrument time) lets the offset follow a drift between the two
+    clocks and, after ``window_s``, an instrument clock that was set back."""
+
+    def __init__(self, window_s: float = 600.0):
+        self.window_s = window_s
+        self._window: collections.deque[tuple[float, float]] = collections.deque()  # (instrument time, offset)
+
+    def update(self, arrival: float, instrument: float) -> float:
+        """Learn from one record; its time on the loop clock."""
+        offset = arrival - instrument
+        if self._window and instrument < self._window[-1][0] - self.window_s:
+            self._window.clear()  # the instrument's clock went back by more than the window: start over
+        while self._window and self._window[-1][1] >= offset:
+            self._window.pop()  # a monotonic deque: its head is the window's minimum
+        self._window.append((instrument, offset))
+        while self._window[0][0] < instrument - self.window_s:
+            self._window.popleft()
+        return instrument + self.offset
+
+    @property
+    def offset(self) -> float | None:
+        return self._window[0][1] if self._window else None
+
+
 class GasAnalyzer:
     """The analyzer on a port, polled from the tick without blocking. Records are put on the loop
-    clock by the smallest offset seen between arrival and instrument time (the least latency)."""
+    clock from the instrument's own SECONDS/NANOSECONDS (``InstrumentClock``), so records that
+    arrive together after a stall keep their own spacing."""
 
     def __init__(self, port, gas: str = "N2O", timeout_s: float = 3.0, model: str | None = None):
         self.port = port
@@ -141,7 +172,7 @@ class GasAnalyzer:
         self.last_ok_t: float | None = None
         self.latest: GasReading | None = None  # the newest record, for observers
         self.read_errors = 0
-        self._offset: float | None = None
+        self.clock = InstrumentClock()
 
     def poll(self, now: float) -> list[GasReading]:
         try:
@@ -154,10 +185,7 @@ class GasAnalyzer:
             return []
         out = []
         for r in self.parser.feed(data, now):
-            offset = now - r.time
-            if self._offset is None or offset < self._offset or offset - self._offset > 2.0:
-                self._offset = offset  # first record, less latency, or the instrument's clock was set
-            r = GasReading(min(now, r.time + self._offset), r.time, r.diag, r.values, r.ok, r.remark)
+            r = GasReading(self.clock.update(now, r.time), r.time, r.diag, r.values, r.ok, r.remark)
             if r.ok:
                 self.last_ok_t = now
             out.append(r)

@@ -80,6 +80,8 @@ class FaultInjector:
             self.sim.gas.silent_until = float("inf") if on else -1.0
         elif fault.kind == "gas_diag" and self.sim.gas is not None:
             self.sim.gas.diag_until = float("inf") if on else -1.0
+        elif fault.kind == "gas_stall" and self.sim.gas is not None:
+            self.sim.gas.stall_until = float("inf") if on else -1.0
         elif fault.kind == "gas_restart" and on and self.sim.gas is not None:
             self.sim.gas.restart()
         elif fault.kind == "test_truth_offset":  # corrupts the truth the run is scored on: tests only

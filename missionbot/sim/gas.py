@@ -63,6 +63,10 @@ class SimGasAnalyzer:
         self._index = 0
         self.silent_until = -1.0
         self.diag_until = -1.0
+        self.stall_until = -1.0  # a serial stall: records are made but held, then sent in one burst
+        self._held = b""
+        self.clock_offset_s = spec.clock_offset_s  # the instrument's clock against the robot's
+        self.clock_drift_ppm = spec.clock_drift_ppm
         self.records = 0
 
     @classmethod
@@ -109,21 +113,33 @@ class SimGasAnalyzer:
             self._write_header(now)
             self._next_t = now
         if now + 1e-9 < self._next_t:
+            if self._held and now >= self.stall_until:
+                self._send(b"", now)
             return
         self._next_t += self.period
         if now < self.silent_until:
             return
         self._write_record(now)
 
+    def instrument_time(self, now: float) -> float:
+        return EPOCH + self.clock_offset_s + now * (1.0 + self.clock_drift_ppm * 1e-6)
+
+    def _send(self, data: bytes, now: float) -> None:
+        if now < self.stall_until:
+            self._held += data
+            return
+        self.port.write(self._held + data)
+        self._held = b""
+
     def _write_header(self, now: float) -> None:
-        stamp = datetime.datetime.fromtimestamp(EPOCH + now, datetime.timezone.utc)
+        stamp = datetime.datetime.fromtimestamp(self.instrument_time(now), datetime.timezone.utc)
         lines = ["Model:\tLI-7820", "SN:\tTG20-SIM01", "Software Version:\t2.1.41",
                  f"Timestamp:\t{stamp:%Y-%m-%d %H:%M:%S}", "Timezone:\tUTC",
                  "\t".join(self.columns), "\t".join(["DATAU"] + [UNITS[c] for c in self.columns[1:]])]
-        self.port.write(("\n".join(lines) + "\n").encode("utf-8"))
+        self._send(("\n".join(lines) + "\n").encode("utf-8"), now)
 
     def _write_record(self, now: float) -> None:
-        instrument = EPOCH + now
+        instrument = self.instrument_time(now)
         seconds = int(instrument)
         stamp = datetime.datetime.fromtimestamp(seconds, datetime.timezone.utc)
         diag = DIAG_LASER if now < self.diag_until else 0
@@ -136,5 +152,5 @@ class SimGasAnalyzer:
         self._index += 10
         body = "DATA\t" + "\t".join(values[c] for c in self.columns[1:-1]) + "\t"
         encoded = body.encode("utf-8")
-        self.port.write(encoded + f"{sum(encoded) % 256:3d}\n".encode("ascii"))
+        self._send(encoded + f"{sum(encoded) % 256:3d}\n".encode("ascii"), now)
         self.records += 1
