@@ -15,7 +15,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
-from .flux import Series, SeriesError, check_series, detection_limit, flux_of, linear_fit
+from .flux import Series, SeriesError, check_series, f_detect, flux_of, linear_fit
 from .flux.chamber import ChamberSetup, chamber_series, ppb_sigma_to_concentration
 
 ID_NAMES = ("id", "serie", "series", "plot")
@@ -45,6 +45,9 @@ def add_parser(sub) -> None:
     p.add_argument("--precision", type=float, default=None,
                    help="1σ of a concentration reading, for f_detect (analyzer files: ppb, default 0.4; "
                         "CSV: its C units, default the series' median linear residual SE)")
+    p.add_argument("--detect-simulations", type=int, default=None,
+                   help="zero-flux series simulated per sampling design for f_detect (default: CSV 1000 as "
+                        "gasfluxes, analyzer files 200 as the mission)")
     p.add_argument("--deployments", default=None, help="CSV of plot, start, end, V, A (UNIX s or ISO 8601, UTC)")
     p.add_argument("--temperature-c", type=float, default=15.0, help="chamber air temperature (analyzer files)")
     p.add_argument("--pressure-kpa", type=float, default=101.325, help="chamber air pressure (analyzer files)")
@@ -157,7 +160,8 @@ def _f_detect(series: Series, args, analyzer: bool, fallback_sigma: float | None
         sigma = ppb_sigma_to_concentration(args.precision if args.precision is not None else 0.4, setup)
     else:
         sigma = args.precision if args.precision is not None else fallback_sigma
-    return detection_limit(sigma, series.t, series.volume, series.area)
+    n_sim = args.detect_simulations or (200 if analyzer else 1000)
+    return f_detect(series.t, sigma, series.volume, series.area, n_sim=n_sim)
 
 
 def run(args) -> int:

@@ -196,6 +196,7 @@ class GasConfig:
     model: Literal["LI-7820"] = "LI-7820"
     gas: Literal["N2O"] = "N2O"
     precision_ppb: float = 0.4  # 1σ at 1 s (LI-7820 N2O), for the detection limit
+    detect_simulations: int = 200  # zero-flux series simulated per sampling design for f_detect (gasfluxes: 1000)
     timeout_s: float = 3.0  # no healthy record this long during a measurement: the analyzer is silent
 
     def validate(self):

@@ -52,7 +52,7 @@ def instrument_seconds(samples: list[Sample]) -> list[float]:
 
 def compute_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig, gas: GasConfig,
                  series_id: str) -> FluxResult:
-    from ..flux import SeriesError, detection_limit, flux_of
+    from ..flux import SeriesError, f_detect, flux_of, mdf
     from ..flux.chamber import ChamberSetup, chamber_series, ppb_sigma_to_concentration
     from ..flux.units import ppb_to_ug_n_per_m3
 
@@ -64,9 +64,9 @@ def compute_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig
     except SeriesError as exc:
         logger.warning("%s: no flux: %s", series_id, exc)
         return FluxResult(None, None, None, 0, None, ("no_flux",), error=str(exc))
-    f_detect = detection_limit(ppb_sigma_to_concentration(gas.precision_ppb, setup), series.t,
-                               setup.volume_m3, setup.area_m2)
-    record = flux_of(series, f_detect)
+    sigma = ppb_sigma_to_concentration(gas.precision_ppb, setup)
+    limit = f_detect(series.t, sigma, setup.volume_m3, setup.area_m2, n_sim=gas.detect_simulations)
+    record = flux_of(series, limit, mdf=mdf(series.t, sigma, setup.volume_m3, setup.area_m2))
     per_ppb = float(ppb_to_ug_n_per_m3(1.0, setup.pressure_pa, setup.temperature_k))
     fitted = record.fitted(series.t, setup.volume_m3, setup.area_m2)
     curve = {"closure_t_s": round(closure_t, 3), "t_s": [round(t * 3600.0, 2) for t in series.t], "ppb": [round(c / per_ppb, 4) for c in series.c],

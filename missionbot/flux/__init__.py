@@ -7,6 +7,7 @@ function returning a flat record with its diagnostics (``linear_fit``, ``robust_
 ``hmr_fit``); selection is a separate step (``select_kappa_max``); ``flux_of`` runs them all on
 one series. f0 is dC/dt at t = 0 times V/A, in the units of its input: C in µg N m⁻³, t in h and
 V/A in m give µg N m⁻² h⁻¹."""
+from .detect import f_detect, mdf
 from .fits import LinearFit, RobustFit, linear_fit, robust_fit
 from .hmr import HmrFit, hmr_fit
 from .select import Selection, detection_limit, select_kappa_max
@@ -15,4 +16,4 @@ from .units import ppb_to_ug_n_per_m3
 
 __all__ = ["LinearFit", "RobustFit", "HmrFit", "Selection", "FluxRecord", "Series", "SeriesError",
            "linear_fit", "robust_fit", "hmr_fit", "select_kappa_max", "detection_limit", "check_series",
-           "flux_of", "ppb_to_ug_n_per_m3"]
+           "flux_of", "ppb_to_ug_n_per_m3", "f_detect", "mdf"]

@@ -88,6 +88,7 @@ class FluxRecord:
     method: str | None
     flags: list[str] = field(default_factory=list)
     diagnostics: dict = field(default_factory=dict)
+    mdf: float | None = None  # Christiansen et al. 2015 with Nickerson's √n, where the precision is known
 
     def as_json(self) -> dict:
         out = {}
@@ -109,7 +110,8 @@ class FluxRecord:
         return None
 
 
-def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method: str = "auto") -> FluxRecord:
+def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method: str = "auto",
+            mdf: float | None = None) -> FluxRecord:
     """All three models, then kappa.max (``method="auto"``) or the one asked for. ``t_meas``
     defaults to the series' own span (first to last sample), as gasfluxes suggests."""
     if method not in METHODS:
@@ -131,4 +133,4 @@ def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method
                                      ("hmr", hmr.diagnostics)) if d}
     return FluxRecord(series.id, len(t), lin.f0, lin.f0_se, lin.f0_p, lin.r, lin.aic, lin.c0, rob.c0, rob.f0, rob.f0_se,
                       hmr.f0, hmr.f0_se, hmr.kappa, hmr.phi, hmr.aic, chosen.kappa_max, f_detect, t_meas,
-                      flux, flux_se, name, flags, diagnostics)
+                      flux, flux_se, name, flags, diagnostics, mdf)
