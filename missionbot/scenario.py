@@ -56,6 +56,44 @@ class WheelsSpec:
 
 
 @dataclass(frozen=True)
+class DiffusionSoilSpec:
+    """The independent soil (sim/soil.py): a 1-D column of soil air with N2O production decaying
+    with depth and diffusion, the chamber headspace its upper boundary. Each closure draws its own
+    soil: every parameter marked (±) is multiplied by a log-normal factor of spread ``soil_spread``."""
+
+    depth_m: float = 0.3
+    cells: int = 30
+    diffusivity_m2_s: float = 2.0e-6  # effective soil-gas diffusivity D_s (±)
+    air_porosity: float = 0.2  # air-filled pore space (±)
+    production_depth_m: float = 0.05  # e-folding depth of production (±)
+    leak_per_s: float = 1.0e-4  # headspace exchanged with ambient air through the seal, per s (±)
+    warming_k: float = 3.0  # chamber air warming over the closure (drawn within 2..5 K with spread)
+    warming_tau_s: float = 300.0
+    h2o_ppm: float = 11800.0  # headspace water vapour at closure, rising by h2o_rise_ppm
+    h2o_rise_ppm: float = 3000.0
+    h2o_tau_s: float = 400.0
+    ebullition_per_h: float = 0.5  # ebullition-like steps (Poisson) while closed, each ±ebullition_ppb
+    ebullition_ppb: float = 3.0
+    noise_ar1: float = 0.7  # AR(1) coefficient of the analyzer noise at 1 s (σ = gas.noise_ppb)
+    tubing_lag_s: float = 8.0  # transport delay of the tubing
+    mixing_tau_s: float = 4.0  # first-order mixing of the analyzer's cell
+    soil_spread: float = 0.3
+
+    def validate(self):
+        for key in ("depth_m", "diffusivity_m2_s", "air_porosity", "production_depth_m", "warming_tau_s",
+                    "h2o_tau_s", "mixing_tau_s"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        if self.cells < 5:
+            return "cells", "at least 5"
+        if not 0.0 <= self.noise_ar1 < 1.0:
+            return "noise_ar1", "must be within 0..1"
+        if self.leak_per_s < 0 or self.tubing_lag_s < 0 or self.ebullition_per_h < 0 or self.soil_spread < 0:
+            return "leak_per_s", "leak, lag, ebullition rate and spread must not be negative"
+        return None
+
+
+@dataclass(frozen=True)
 class GasSpec:
     """The simulated analyzer and the soil under each plot: true N2O fluxes in µg N2O-N m⁻² h⁻¹
     by waypoint id (``default_flux`` elsewhere), the HMR curvature κ of the headspace."""
@@ -68,6 +106,8 @@ class GasSpec:
     fluxes: dict[str, float] = field(default_factory=dict)
     clock_offset_s: float = 0.0  # the analyzer's clock ahead of the robot's
     clock_drift_ppm: float = 0.0
+    soil: Literal["hmr", "diffusion"] = "hmr"  # hmr: the headspace follows the HMR formula (a sanity arm)
+    diffusion: DiffusionSoilSpec = field(default_factory=DiffusionSoilSpec)
 
     def validate(self):
         if self.ambient_ppb <= 0:

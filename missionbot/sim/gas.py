@@ -16,6 +16,7 @@ import random
 from dataclasses import dataclass
 
 from ..scenario import GasSpec
+from .soil import AnalyzerLine, SoilChamber
 
 logger = logging.getLogger(__name__)
 
@@ -55,6 +56,12 @@ class SimGasAnalyzer:
         self.plots = plots
         self.height_m = height_m
         self.ug_per_ppb = N2O_N_MOLAR_MASS * pressure_pa / (GAS_CONSTANT * temperature_k) * 1e-3
+        self.temperature_k, self.pressure_pa = temperature_k, pressure_pa
+        self.soil: SoilChamber | None = None  # the diffusion arm: this closure's soil column
+        d = spec.diffusion
+        self.line = AnalyzerLine(d.tubing_lag_s, d.mixing_tau_s, d.noise_ar1, spec.noise_ppb, rng) \
+            if spec.soil == "diffusion" else None
+        self._last_tick: float | None = None
         self.period = 1.0 / rate_hz
         self.columns = list(COLUMNS)
         self.closures: list[Closure] = []
@@ -90,6 +97,8 @@ class SimGasAnalyzer:
 
     def headspace_ppb(self, now: float) -> float:
         ambient = self.spec.ambient_ppb + self.spec.drift_ppb_per_h * now / 3600.0
+        if self.soil is not None:
+            return ambient - self.spec.ambient_ppb + self.soil.x * 1e9
         if not self._closed:
             return ambient
         closure = self.closures[-1]
@@ -107,8 +116,17 @@ class SimGasAnalyzer:
     def tick(self, now: float, chamber_down: bool, x: float, y: float) -> None:
         if chamber_down and not self._closed:
             plot, flux = self.flux_at(x, y)
+            if self.line is not None:  # the independent soil: its own pre-closure surface flux is the truth
+                self.soil = SoilChamber(self.spec.diffusion, flux, self.spec.ambient_ppb, self.height_m,
+                                        self.temperature_k, self.pressure_pa, self.rng)
+                self.soil.close()
+                flux = self.soil.true_flux_ug
             self.closures.append(Closure(now, x, y, plot, flux))
+        elif not chamber_down:
+            self.soil = None
         self._closed = chamber_down
+        if self.line is not None:
+            self._headspace_into_line(now)
         if self._next_t is None:
             self._write_header(now)
             self._next_t = now
@@ -131,6 +149,18 @@ class SimGasAnalyzer:
         self.port.write(self._held + data)
         self._held = b""
 
+    def _headspace_into_line(self, now: float) -> None:
+        dt = 0.0 if self._last_tick is None else now - self._last_tick
+        self._last_tick = now
+        d = self.spec.diffusion
+        h2o_ppm = d.h2o_ppm
+        if self.soil is not None:
+            self.soil.advance(now - self.closures[-1].t)
+            if dt > 0 and self.rng.random() < d.ebullition_per_h * dt / 3600.0:
+                self.soil.ebullition(self.rng.choice((-1.0, 1.0)) * d.ebullition_ppb * self.rng.uniform(0.3, 1.0))
+            h2o_ppm = self.soil.h2o(self.soil.t) * 1e6
+        self.line.push(now, self.headspace_ppb(now), h2o_ppm)
+
     def _write_header(self, now: float) -> None:
         stamp = datetime.datetime.fromtimestamp(self.instrument_time(now), datetime.timezone.utc)
         lines = ["Model:\tLI-7820", "SN:\tTG20-SIM01", "Software Version:\t2.1.41",
@@ -143,10 +173,14 @@ class SimGasAnalyzer:
         seconds = int(instrument)
         stamp = datetime.datetime.fromtimestamp(seconds, datetime.timezone.utc)
         diag = DIAG_LASER if now < self.diag_until else 0
-        n2o = self.headspace_ppb(now) + self.rng.gauss(0.0, self.spec.noise_ppb)
+        if self.line is not None:
+            n2o, h2o = self.line.read(now)
+        else:
+            n2o, h2o = self.headspace_ppb(now) + self.rng.gauss(0.0, self.spec.noise_ppb), \
+                11800.0 + self.rng.gauss(0.0, 5.0)
         values = {"SECONDS": str(seconds), "NANOSECONDS": str(int(round((instrument - seconds) * 1e9))),
                   "NDX": str(self._index), "DIAG": str(diag), "REMARK": '""', "DATE": f"{stamp:%Y-%m-%d}",
-                  "TIME": f"{stamp:%H:%M:%S}", "H2O": f"{11800.0 + self.rng.gauss(0.0, 5.0):.3f}",
+                  "TIME": f"{stamp:%H:%M:%S}", "H2O": f"{h2o:.3f}",
                   "N2O": "nan" if diag else f"{n2o:.5f}", "CAVITY_P": f"{39.77 + self.rng.gauss(0, 0.001):.4f}",
                   "PHASE_ERROR": f"{self.rng.gauss(0.0, 20.0):.1f}", **INSTRUMENT}
         self._index += 10
