@@ -4,7 +4,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Optional
+from typing import Literal, Optional, Union
 
 from .messages import Side
 from .yamlsource import ConfigError, bind, load_yaml
@@ -99,7 +99,11 @@ class ChamberConfig:
     timeout_s: float = 10.0
     volume_m3: float = 0.05  # effective headspace volume
     area_m2: float = 0.25  # soil area it covers
-    dead_band_s: float = 5.0  # after closure: not used for the flux (mixing, the lowering's pressure pulse)
+    dead_band_s: Union[float, Literal["auto"]] = 5.0  # after closure: not used for the flux (mixing, the
+    # lowering's pressure pulse); auto: chosen per measurement within 0..dead_band_max_s by fit quality
+    dead_band_max_s: float = 60.0
+    tubing_lag_s: float = 0.0  # the seal's air reaches the analyzer's cell this much later: t = 0 of the flux
+    down_input: Optional[str] = None  # a chamber-down switch the robot reads; None: the travel model
     air_temperature_c: float = 15.0  # of the chamber air, for ppb → µg N m⁻³ (the analyzer's CAVITY_T is its cell's)
     air_pressure_kpa: float = 101.325  # likewise (CAVITY_P is the cell's, ~40 kPa)
 
@@ -107,8 +111,10 @@ class ChamberConfig:
         for key in ("volume_m3", "area_m2", "air_pressure_kpa"):
             if getattr(self, key) <= 0:
                 return key, "must be positive"
-        if self.dead_band_s < 0:
-            return "dead_band_s", "must not be negative"
+        if self.dead_band_s != "auto" and self.dead_band_s < 0:
+            return "dead_band_s", "must not be negative (or auto)"
+        if self.tubing_lag_s < 0 or self.dead_band_max_s <= 0:
+            return "tubing_lag_s", "tubing_lag_s must not be negative, dead_band_max_s must be positive"
         if not -40.0 <= self.air_temperature_c <= 60.0:
             return "air_temperature_c", "must be within -40..60 °C"
         if self.output == 1:
@@ -197,6 +203,7 @@ class GasConfig:
     gas: Literal["N2O"] = "N2O"
     precision_ppb: float = 0.4  # 1σ at 1 s (LI-7820 N2O), for the detection limit
     detect_simulations: int = 200  # zero-flux series simulated per sampling design for f_detect (gasfluxes: 1000)
+    selection: Literal["kappa.max", "best.flux"] = "kappa.max"  # the flux's model choice (benchmarks/flux.py)
     timeout_s: float = 3.0  # no healthy record this long during a measurement: the analyzer is silent
 
     def validate(self):

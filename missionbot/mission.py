@@ -145,7 +145,14 @@ class MissionSpec:
 @dataclass(frozen=True)
 class Task:
     kind: str
-    duration_s: float = 0.0
+    duration_s: float = 0.0  # an adaptive measurement: its max_s (the mission's time estimate takes it)
+    until_se: Optional[float] = None  # adaptive closure: stop when the running flux SE is at most this …
+    until_rel_se: Optional[float] = None  # … or at most this share of the flux
+    min_s: float = 0.0
+
+    @property
+    def adaptive(self) -> bool:
+        return self.until_se is not None or self.until_rel_se is not None
 
 
 @dataclass(frozen=True)
@@ -190,6 +197,8 @@ def _parse_task(item: Any, file: str, line: int, where: str, defaults: Defaults)
         if item == "wait":
             raise ConfigError(file, line, where, "wait needs a duration: {wait_s: N}")
         return Task(item, defaults.measure_s if item == "measure" else 0.0)
+    if isinstance(item, dict) and len(item) == 1 and "measure" in item:
+        return _parse_adaptive(item["measure"], file, line, f"{where}.measure")
     if isinstance(item, dict) and len(item) == 1:
         (key, value), = item.items()
         kind = {"measure_s": "measure", "wait_s": "wait"}.get(key)
@@ -198,7 +207,33 @@ def _parse_task(item: Any, file: str, line: int, where: str, defaults: Defaults)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
             raise ConfigError(file, line, f"{where}.{key}", "must be a positive number of seconds")
         return Task(kind, float(value))
-    raise ConfigError(file, line, where, "a task is a name or {measure_s: N} / {wait_s: N}")
+    raise ConfigError(file, line, where, "a task is a name or {measure_s: N} / {wait_s: N} / "
+                                         "{measure: {until: {se, rel_se}, min_s, max_s}}")
+
+
+def _parse_adaptive(spec: Any, file: str, line: int, where: str) -> Task:
+    """``{until: {se: 2.0, rel_se: 0.05}, min_s: 90, max_s: 600}``: an adaptive closure."""
+    if not isinstance(spec, dict):
+        raise ConfigError(file, line, where, "must be {until: {se, rel_se}, min_s, max_s}")
+    unknown = set(spec) - {"until", "min_s", "max_s"}
+    if unknown:
+        raise ConfigError(file, line, f"{where}.{sorted(unknown)[0]}", "unknown key (known: until, min_s, max_s)")
+    until = spec.get("until")
+    if not isinstance(until, dict) or not until or set(until) - {"se", "rel_se"}:
+        raise ConfigError(file, line, f"{where}.until", "must be {se: S} and/or {rel_se: R}")
+
+    def number(value, field, positive=True):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (positive and value <= 0):
+            raise ConfigError(file, line, f"{where}.{field}", "must be a positive number")
+        return float(value)
+
+    se = number(until["se"], "until.se") if "se" in until else None
+    rel = number(until["rel_se"], "until.rel_se") if "rel_se" in until else None
+    min_s = number(spec.get("min_s", 60), "min_s")
+    max_s = number(spec.get("max_s", 600), "max_s")
+    if max_s < min_s:
+        raise ConfigError(file, line, f"{where}.max_s", f"must be at least min_s ({min_s:g})")
+    return Task("measure", max_s, se, rel, min_s)
 
 
 def load_mission(path: str | Path) -> Mission:

@@ -123,7 +123,12 @@ def bind(cls: type, data: Any, file: str | Path, field: str = "", line: int = 0)
         if data is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]
-        return bind(inner[0], data, file, field, line)
+        for candidate in inner[:-1]:  # the first that binds (e.g. float | Literal["auto"])
+            try:
+                return bind(candidate, data, file, field, line)
+            except ConfigError:
+                pass
+        return bind(inner[-1], data, file, field, line)
     if origin is typing.Literal:
         if data not in args:
             raise ConfigError(file, line, where, f"must be one of {', '.join(map(str, args))}, not {data!r}")

@@ -47,13 +47,16 @@ def _flux(tmp_path, name, extra):
 
 def test_a_3s_stall_and_a_60s_clock_offset_give_the_flux_without_them(tmp_path):
     base = _flux(tmp_path, "base", "}\n")
-    stalled = _flux(tmp_path, "stall", "}\nfaults: [{at_s: 40, kind: gas_stall, duration_s: 3}]\n")
-    offset = _flux(tmp_path, "offset", ", clock_offset_s: 60, clock_drift_ppm: 50}\n")
-    for run in (stalled, offset):
-        for wp, ref in zip(run["waypoints"], base["waypoints"]):
-            assert wp["flux"]["value"] is not None, wp
-            assert abs(wp["flux"]["value"] - ref["flux"]["value"]) < ref["flux"]["se"], (wp["id"], wp["flux"])
-            assert wp["flux"]["n"] >= ref["flux"]["n"] - 1
-    with sqlite3.connect(tmp_path / "offset" / "journal.db") as db:  # both clocks are kept
+    assert [wp["flux"]["stop_reason"] for wp in base["waypoints"]] == ["fixed", "fixed"]
+    assert base["waypoints"][1]["flux"]["closure_s"] == pytest.approx(45.0, abs=0.1)
+    # both at once (the driver-level test above has the stall alone): a stall during each closure
+    faulty = _flux(tmp_path, "faulty", ", clock_offset_s: 60, clock_drift_ppm: 50}\n"
+                   "faults: [{at_s: 40, kind: gas_stall, duration_s: 3}, {at_s: 100, kind: gas_stall, duration_s: 3}]\n")
+    assert faulty["sensors"]["gas"]["accepted"] >= base["sensors"]["gas"]["accepted"] - 2
+    for wp, ref in zip(faulty["waypoints"], base["waypoints"]):
+        assert wp["flux"]["value"] is not None, wp
+        assert abs(wp["flux"]["value"] - ref["flux"]["value"]) < ref["flux"]["se"], (wp["id"], wp["flux"])
+        assert wp["flux"]["n"] >= ref["flux"]["n"] - 1
+    with sqlite3.connect(tmp_path / "faulty" / "journal.db") as db:  # both clocks are kept
         lag = db.execute("SELECT MIN(instrument_time - t), MAX(instrument_time - t) FROM samples").fetchone()
     assert 1780300800 + 59 < lag[0] <= lag[1] < 1780300800 + 61

@@ -24,6 +24,7 @@ class ChamberSetup:
     temperature_k: float = 288.15
     dead_band_s: float = 0.0  # after closure: mixing, pressure pulse of the lowering
     saturation_ppb: float = 10000.0  # above this the analyzer is out of its range
+    h2o_fraction: float = 0.0  # water vapour of the headspace (mole fraction): the analyzer's N2O is per dry air
 
 
 def chamber_series(series_id: str, seconds, ppb, healthy, closure_s: float, setup: ChamberSetup) -> Series:
@@ -51,9 +52,9 @@ def chamber_series(series_id: str, seconds, ppb, healthy, closure_s: float, setu
         steps = np.diff(t_s)
         if steps.max() > GAP_FACTOR * float(np.median(steps)):
             flags.append("gap")
-    c = ppb_to_ug_n_per_m3(ppb[keep], setup.pressure_pa, setup.temperature_k)
+    c = ppb_to_ug_n_per_m3(ppb[keep], setup.pressure_pa, setup.temperature_k) * (1.0 - setup.h2o_fraction)
     return check_series(series_id, t_s / 3600.0, c, setup.volume_m3, setup.area_m2, flags)
 
 
 def ppb_sigma_to_concentration(sigma_ppb: float, setup: ChamberSetup) -> float:
-    return float(ppb_to_ug_n_per_m3(sigma_ppb, setup.pressure_pa, setup.temperature_k))
+    return float(ppb_to_ug_n_per_m3(sigma_ppb, setup.pressure_pa, setup.temperature_k)) * (1.0 - setup.h2o_fraction)

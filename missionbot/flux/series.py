@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .fits import linear_fit, robust_fit
+from .best import select_best_flux
 from .hmr import hmr_fit
 from .select import HMR, LINEAR, ROBUST, select_kappa_max
 
@@ -89,6 +90,9 @@ class FluxRecord:
     flags: list[str] = field(default_factory=list)
     diagnostics: dict = field(default_factory=dict)
     mdf: float | None = None  # Christiansen et al. 2015 with Nickerson's √n, where the precision is known
+    selection: str = "kappa.max"  # or best.flux (goFlux-style)
+    linear_aicc: float | None = None
+    hmr_aicc: float | None = None
 
     def as_json(self) -> dict:
         out = {}
@@ -110,8 +114,11 @@ class FluxRecord:
         return None
 
 
+SELECTIONS = ("kappa.max", "best.flux")
+
+
 def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method: str = "auto",
-            mdf: float | None = None) -> FluxRecord:
+            mdf: float | None = None, selection: str = "kappa.max") -> FluxRecord:
     """All three models, then kappa.max (``method="auto"``) or the one asked for. ``t_meas``
     defaults to the series' own span (first to last sample), as gasfluxes suggests."""
     if method not in METHODS:
@@ -119,8 +126,16 @@ def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method
     t, c, v, a = series.t, series.c, series.volume, series.area
     t_meas = float(np.ptp(t)) if t_meas is None else t_meas
     lin, rob, hmr = linear_fit(t, c, v, a), robust_fit(t, c, v, a), hmr_fit(t, c, v, a)
+    if selection not in SELECTIONS:
+        raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}")
     chosen = select_kappa_max(lin, rob, hmr, f_detect, t_meas)
     flux, flux_se, name = chosen.flux, chosen.flux_se, chosen.method
+    best_reasons = ()
+    if selection == "best.flux":
+        if mdf is None:
+            raise ValueError("best.flux needs the MDF (the analyzer's precision)")
+        best = select_best_flux(lin, rob, hmr, mdf, t_meas)
+        flux, flux_se, name, best_reasons = best.flux, best.flux_se, best.method, best.reasons
     if METHODS[method] is not None:
         fit = {LINEAR: lin, ROBUST: rob, HMR: hmr}[METHODS[method]]
         flux, flux_se, name = (fit.f0, fit.f0_se, METHODS[method]) if fit.ok else (None, None, None)
@@ -131,6 +146,8 @@ def flux_of(series: Series, f_detect: float, t_meas: float | None = None, method
         flags.append("below_detection")
     diagnostics = {k: d for k, d in (("linear", lin.diagnostics), ("robust", rob.diagnostics),
                                      ("hmr", hmr.diagnostics)) if d}
+    if best_reasons:
+        diagnostics["best.flux"] = ", ".join(best_reasons)
     return FluxRecord(series.id, len(t), lin.f0, lin.f0_se, lin.f0_p, lin.r, lin.aic, lin.c0, rob.c0, rob.f0, rob.f0_se,
                       hmr.f0, hmr.f0_se, hmr.kappa, hmr.phi, hmr.aic, chosen.kappa_max, f_detect, t_meas,
-                      flux, flux_se, name, flags, diagnostics, mdf)
+                      flux, flux_se, name, flags, diagnostics, mdf, selection, lin.aicc, hmr.aicc)

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
 from ..behaviors.base import Goal, Status
-from ..behaviors.chamber import ChamberMove, Measurement
-from ..behaviors.measure import Sample, compute_flux, sample_of
+from ..behaviors.chamber import AdaptiveMeasurement, ChamberMove, Measurement
+from ..behaviors.measure import Sample, compute_flux, running_flux, sample_of
 from ..behaviors.graceful import MotionLimits
 from ..behaviors.park import PrecisionPark
 from ..config import RobotConfig
@@ -162,7 +162,9 @@ class MissionRunner:
             flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
             with self.journal.transaction():
                 self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
-                self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags))
+                self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags,
+                                                                      closure_s=self.measure_done_s,
+                                                                      stop_reason="interrupted"))
             self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
             self.measurement_id = None
         self.pause_reason = reason
@@ -247,19 +249,27 @@ class MissionRunner:
             self.samples.extend(fresh)
             self.journal.add_samples(self.measurement_id, fresh)
 
+    def _running_flux(self) -> tuple[float, float] | None:
+        if not self.gas_present or self.closure_t is None or not self.samples:
+            return None
+        return running_flux(self.samples, self.closure_t, self.robot.chamber)
+
     def _measurement_done(self, now: float, pose: Pose | None) -> None:
         """The flux, then the record's close and the next phase in one transaction: a kill leaves
         either the measurement open (and the phase Measure) or both done."""
         result, wp_result = None, self.results[self.index]
         true_flux = self.gas_truth() if self.gas_truth is not None else None
         place = tuple(sorted(self.measure_flags))
+        closure_s = self.behaviour.done_s
+        stop_reason = getattr(self.behaviour, "stop_reason", None) or "fixed"
         if self.gas_present:
             result = compute_flux(self.samples, self.closure_t if self.closure_t is not None else now,
-                                  self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}")
+                                  self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}",
+                                  self.robot.gas.selection)
             fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags + place,
-                                true_flux)
+                                true_flux, closure_s, stop_reason, result.dead_band_s, result.mdf, result.f_detect)
         else:
-            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux)
+            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux, closure_s, stop_reason)
         with self.journal.transaction():
             self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
             self.journal.set_flux(self.measurement_id, fields)
@@ -267,7 +277,7 @@ class MissionRunner:
             self.measure_done_s = 0.0
             wp_result.measured = True
             if result is not None:
-                wp_result.take_flux(result, true_flux)
+                wp_result.take_flux(result, true_flux, closure_s, stop_reason)
             wp_result.flags = sorted(set(wp_result.flags) | set(fields.flags))
             self._task_done(now, pose)
 
@@ -331,7 +341,11 @@ class MissionRunner:
             self._move_chamber(now, down=False)
         elif dest == m.MEASURE:
             carried = self.measure_done_s if self.mission.measure_interrupted == "continue" else 0.0
-            self.behaviour = Measurement(task.duration_s, carried)
+            if task.adaptive:
+                self.behaviour = AdaptiveMeasurement(task.min_s, task.duration_s, task.until_se, task.until_rel_se,
+                                                     self._running_flux, carried)
+            else:
+                self.behaviour = Measurement(task.duration_s, carried)
             self.behaviour.start(now)
             p = pose or Pose(float("nan"), float("nan"), 0.0)
             result = self.results[self.index]

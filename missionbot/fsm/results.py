@@ -29,13 +29,16 @@ class WaypointResult:
                 out[key] = round(value, 4)
         return out
 
-    def take_flux(self, result: FluxResult, true_flux: float | None) -> None:
+    def take_flux(self, result: FluxResult, true_flux: float | None, closure_s: float | None = None,
+                  stop_reason: str | None = None) -> None:
         def rounded(value):
             return None if value is None else round(value, 4)
 
         self.flux = {"value": rounded(result.value), "se": rounded(result.se), "method": result.method,
                      "n": result.n, "units": UNITS, "r": rounded(result.r), "flags": list(result.flags),
-                     "curve": result.curve} | ({"error": result.error} if result.error else {}) | \
+                     "curve": result.curve, "closure_s": rounded(closure_s), "stop_reason": stop_reason,
+                     "dead_band_s": rounded(result.dead_band_s), "mdf": rounded(result.mdf),
+                     "f_detect": rounded(result.f_detect)} | ({"error": result.error} if result.error else {}) | \
                     ({} if true_flux is None else {"true": round(true_flux, 4)})
         self.flags = sorted(set(self.flags) | set(result.flags))
 

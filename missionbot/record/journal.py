@@ -33,7 +33,9 @@ CREATE INDEX IF NOT EXISTS samples_of ON samples (measurement_id);
 # columns added after the first release: added to an older journal when it is opened
 PROGRESS_COLUMNS = {"paused_from": "TEXT"}
 FLUX_COLUMNS = {"closure_t": "REAL", "gas": "TEXT", "flux": "REAL", "flux_se": "REAL", "flux_method": "TEXT",
-                "flux_n": "INTEGER", "flux_r": "REAL", "flags": "TEXT", "true_flux": "REAL"}
+                "flux_n": "INTEGER", "flux_r": "REAL", "flags": "TEXT", "true_flux": "REAL",
+                "closure_s": "REAL", "stop_reason": "TEXT", "dead_band_s": "REAL", "mdf": "REAL", "f_detect": "REAL"}
+SAMPLE_COLUMNS = {"h2o": "REAL"}
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,11 @@ class FluxFields:
     r: float | None
     flags: tuple[str, ...] = ()
     true_flux: float | None = None
+    closure_s: float | None = None  # how long the chamber was closed for this series
+    stop_reason: str | None = None  # target_se | max_s | fixed | interrupted
+    dead_band_s: float | None = None
+    mdf: float | None = None
+    f_detect: float | None = None
 
 
 def utc_now() -> str:
@@ -75,7 +82,8 @@ class Journal:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=FULL")
         self.db.executescript(SCHEMA)
-        for table, columns in (("measurements", FLUX_COLUMNS), ("progress", PROGRESS_COLUMNS)):
+        for table, columns in (("measurements", FLUX_COLUMNS), ("progress", PROGRESS_COLUMNS),
+                               ("samples", SAMPLE_COLUMNS)):
             have = {row[1] for row in self.db.execute(f"PRAGMA table_info({table})")}
             for name, kind in columns.items():
                 if name not in have:
@@ -128,14 +136,17 @@ class Journal:
 
     def add_samples(self, measurement_id: int, samples) -> None:
         """Analyzer records of a measurement as they arrive (t, instrument_time, diag, value, ok)."""
-        self.db.executemany("INSERT INTO samples (measurement_id, t, instrument_time, diag, value, ok) "
-                            "VALUES (?, ?, ?, ?, ?, ?)",
-                            [(measurement_id, s.t, s.time, s.diag, s.value, int(s.ok)) for s in samples])
+        self.db.executemany("INSERT INTO samples (measurement_id, t, instrument_time, diag, value, ok, h2o) "
+                            "VALUES (?, ?, ?, ?, ?, ?, ?)",
+                            [(measurement_id, s.t, s.time, s.diag, s.value, int(s.ok), getattr(s, "h2o", None))
+                             for s in samples])
 
     def set_flux(self, measurement_id: int, f: FluxFields) -> None:
         self.db.execute("UPDATE measurements SET flux = ?, flux_se = ?, flux_method = ?, flux_n = ?, flux_r = ?, "
-                        "flags = ?, true_flux = ? WHERE id = ?",
-                        (f.flux, f.flux_se, f.method, f.n, f.r, ",".join(f.flags), f.true_flux, measurement_id))
+                        "flags = ?, true_flux = ?, closure_s = ?, stop_reason = ?, dead_band_s = ?, mdf = ?, "
+                        "f_detect = ? WHERE id = ?",
+                        (f.flux, f.flux_se, f.method, f.n, f.r, ",".join(f.flags), f.true_flux, f.closure_s,
+                         f.stop_reason, f.dead_band_s, f.mdf, f.f_detect, measurement_id))
 
     def open_measurement_of(self, mission: str, waypoint_id: str) -> tuple[int, float] | None:
         """(id, measured_s) of a measurement left 'started' (by a crash)."""
