@@ -1,113 +1,186 @@
-"""Flux figures: error against the simulated true flux per method and flux size over simulated
-chambers, the detection limit, the time per fit, and `missionbot flux` on a thousand series.
+"""Flux figures on the independent soil (sim/soil.py), not on the model the code fits.
 
-Each chamber is the whole chain a field measurement goes through: the simulated LI-7820 writing
-its records from the HMR headspace, the analyzer driver reading them, the mission's flux
-computation (dead band, ppb → µg N m⁻³, linear, robust, HMR, kappa.max). Prints figures; not a test."""
+Each chamber is the whole chain a field measurement goes through: a soil column of its own
+(diffusivity, porosity, production depth and seal leak drawn per chamber), the headspace warming
+and gaining water vapour, ebullition steps, the tubing lag and the analyzer cell's mixing, AR(1)
+noise, the simulated LI-7820 writing its records, the analyzer driver reading them and the
+mission's flux computation. One 600 s closure per chamber; the fixed closures of 60/180/300 s are
+its first seconds (the soil does not know when the robot will stop), and the adaptive closure
+stops where the mission's stopping rule would. Prints figures; not a test.
+
+    PYTHONPATH=. python benchmarks/flux.py --chambers 150
+"""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
+import math
 import random
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
-from missionbot.behaviors.measure import compute_flux, sample_of
+import numpy as np
+
+from missionbot.behaviors.measure import compute_flux, running_flux, sample_of
 from missionbot.config import load_robot
 from missionbot.drivers.licor import GasAnalyzer
-from missionbot.scenario import GasSpec
+from missionbot.scenario import DiffusionSoilSpec, GasSpec
 from missionbot.sim.gas import SimGasAnalyzer
 from missionbot.sim.serial_pair import serial_pair
 
 logging.basicConfig(level=logging.ERROR)
 
-FLUXES = (0.0, 5.0, 20.0, 100.0, 500.0)  # µg N2O-N m⁻² h⁻¹: none, small, typical, fertilised, a hot spot
-KAPPAS = (0.5, 2.0, 8.0)  # per hour: a tight chamber to a leaky one
-METHODS = ("linear", "robust linear", "HMR", "selected")
+CLOSE_AT = 10.0  # s: the chamber comes down (ambient air before)
+LONGEST = 600.0
+FIXED = (60.0, 180.0, 300.0)
+ADAPTIVE = {"se": 2.0, "rel_se": 0.05, "min_s": 90.0, "max_s": 600.0}
+RULES = ("kappa.max", "best.flux")
+METHODS = ("linear", "robust linear", "HMR")
 
 
-def chamber(flux: float, kappa: float, closure_s: float, seed: int, robot) -> tuple[dict, float]:
+def draw_flux(rng: random.Random) -> float:
+    """−5…500 µg N2O-N m⁻² h⁻¹: a fifth near zero (uptake to small emission), the rest log-uniform 5–500."""
+    if rng.random() < 0.2:
+        return rng.uniform(-5.0, 5.0)
+    return math.exp(rng.uniform(math.log(5.0), math.log(500.0)))
+
+
+def draw_soil(rng: random.Random) -> DiffusionSoilSpec:
+    return DiffusionSoilSpec(diffusivity_m2_s=math.exp(rng.uniform(math.log(5e-7), math.log(5e-6))),
+                             air_porosity=rng.uniform(0.08, 0.35), production_depth_m=rng.uniform(0.02, 0.12),
+                             leak_per_s=rng.uniform(0.0, 3e-4), warming_k=rng.uniform(2.0, 5.0),
+                             tubing_lag_s=8.0, soil_spread=0.0)
+
+
+def closure_samples(flux: float, soil: DiffusionSoilSpec | None, seed: int, robot, stall_at: float | None = None,
+                    clock_offset_s: float = 0.0, drift_ppm: float = 0.0):
+    """The driver's samples of one chamber from CLOSE_AT to CLOSE_AT + LONGEST, and the true flux."""
     host, device = serial_pair()
-    c = robot.chamber
-    spec = GasSpec(fluxes={"p": flux}, kappa_per_h=kappa)
-    sim = SimGasAnalyzer.for_chamber(device, spec, random.Random(seed), [("p", 0.0, 0.0)], c)
+    spec = GasSpec(fluxes={"p": flux}, soil="hmr" if soil is None else "diffusion",
+                   diffusion=soil or DiffusionSoilSpec(), clock_offset_s=clock_offset_s, clock_drift_ppm=drift_ppm)
+    sim = SimGasAnalyzer.for_chamber(device, spec, random.Random(seed), [("p", 0.0, 0.0)], robot.chamber)
     analyzer = GasAnalyzer(host, model="LI-7820")
     samples = []
-    for k in range(int(closure_s) + 1):
-        sim.tick(float(k), True, 0.0, 0.0)
-        samples += [sample_of(r, "N2O") for r in analyzer.poll(float(k))]
-    started = time.perf_counter()
-    result = compute_flux(samples, 0.0, c, robot.gas, f"p{seed}")
-    return result, time.perf_counter() - started
+    for k in range(int((CLOSE_AT + LONGEST) * 2) + 1):  # the loop at 2 Hz, the analyzer at 1 Hz
+        now = k * 0.5
+        if stall_at is not None:
+            sim.stall_until = stall_at + 3.0 if stall_at <= now < stall_at + 3.0 else -1.0
+        sim.tick(now, now >= CLOSE_AT, 0.0, 0.0)
+        samples += [sample_of(r, "N2O") for r in analyzer.poll(now) if r.t >= CLOSE_AT]
+    return samples, sim.true_flux
 
 
-def _stats(errors: list[float]) -> str:
-    if not errors:
-        return f"{'—':>15s}"
-    return f"{statistics.fmean(errors):+7.2f} ±{statistics.pstdev(errors):6.2f}"
+def upto(samples, seconds: float):
+    return [s for s in samples if s.t <= CLOSE_AT + seconds + 1e-6]
 
 
-def simulated_chambers(per_cell: int, closures: tuple[float, ...]) -> None:
+def adaptive_stop(samples, robot) -> tuple[float, str]:
+    """Where the mission's AdaptiveMeasurement would stop (checked once a second, as it does)."""
+    for second in range(int(ADAPTIVE["min_s"]), int(ADAPTIVE["max_s"]) + 1):
+        running = running_flux(upto(samples, second), CLOSE_AT, robot.chamber)
+        if running is None:
+            continue
+        flux, se = running
+        if se <= ADAPTIVE["se"] or (flux != 0 and se <= ADAPTIVE["rel_se"] * abs(flux)):
+            return float(second), "target_se"
+    return ADAPTIVE["max_s"], "max_s"
+
+
+def _row(label: str, errors: list[float], within: list[bool], extra: str = "") -> str:
+    e = np.asarray(errors)
+    if len(e) == 0:
+        return f"{label:26s} {'—':>8s}"
+    return (f"{label:26s} {len(e):5d} {e.mean():+8.2f} {np.median(e):+8.2f} {np.quantile(np.abs(e), 0.95):9.2f} "
+            f"{np.mean(within):7.0%} {extra}")
+
+
+def benchmark(chambers: int, seed: int) -> None:
     robot = load_robot()
-    fit_times, n = [], 0
-    for closure_s in closures:
-        print(f"\nclosure {closure_s:.0f} s at 1 Hz (dead band {robot.chamber.dead_band_s:.0f} s), "
-              f"V/A {robot.chamber.volume_m3 / robot.chamber.area_m2:.2f} m, noise 0.4 ppb; "
-              f"error = estimate − true, mean ± SD (µg N m⁻² h⁻¹)")
-        print(f"{'true flux':>9s} {'chambers':>8s} " + " ".join(f"{m:>15s}" for m in METHODS) +
-              f" {'HMR chosen':>10s} {'f_detect':>8s}")
-        for flux in FLUXES:
-            errors = {m: [] for m in METHODS}
-            chosen_hmr, detects = 0, []
-            for i in range(per_cell):
-                kappa = KAPPAS[i % len(KAPPAS)]
-                result, seconds = chamber(flux, kappa, closure_s, seed=n, robot=robot)
-                n += 1
-                fit_times.append(seconds)
-                record = result.record
-                for method, key in (("linear", "linear_f0"), ("robust linear", "robust_f0"), ("HMR", "hmr_f0")):
-                    if record[key] is not None:
-                        errors[method].append(record[key] - flux)
-                if record["flux"] is not None:
-                    errors["selected"].append(record["flux"] - flux)
-                chosen_hmr += record["method"] == "HMR"
-                detects.append(record["f_detect"])
-            print(f"{flux:9.1f} {per_cell:8d} " + " ".join(f"{_stats(errors[m]):>15s}" for m in METHODS) +
-                  f" {chosen_hmr / per_cell:10.0%} {statistics.fmean(detects):8.2f}")
-    fit_times.sort()
-    print(f"\n{n} chambers; flux computation per chamber (three fits and the selection): "
-          f"median {statistics.median(fit_times) * 1e3:.1f} ms, p95 {fit_times[int(0.95 * len(fit_times))] * 1e3:.1f} ms")
+    robot = dataclasses.replace(robot, chamber=dataclasses.replace(robot.chamber, tubing_lag_s=8.0))
+    rng = random.Random(seed)
+    cases = []  # (label, rule or method, error, within aim, closure)
+    stop_reasons, started = [], time.perf_counter()
+    for i in range(chambers):
+        flux, soil = draw_flux(rng), draw_soil(rng)
+        samples, truth = closure_samples(flux, soil, seed * 10000 + i, robot)
+        plans = [(f"fixed {c:.0f} s", c) for c in FIXED]
+        stop_s, reason = adaptive_stop(samples, robot)
+        stop_reasons.append(reason)
+        plans.append(("adaptive", stop_s))
+        for label, seconds in plans:
+            part = upto(samples, seconds)
+            for rule in RULES:
+                result = compute_flux(part, CLOSE_AT, robot.chamber, robot.gas, f"c{i}", rule)
+                if result.value is None:
+                    continue
+                aim = 0.1 * abs(truth) + result.mdf
+                cases.append((label, rule, result.value - truth, abs(result.value - truth) <= aim, seconds,
+                              result.method))
+                if rule == "kappa.max":
+                    for method, key in zip(METHODS, ("linear_f0", "robust_f0", "hmr_f0")):
+                        value = result.record[key]
+                        if value is not None:
+                            cases.append((label, method, value - truth, abs(value - truth) <= aim, seconds, method))
+    wall = time.perf_counter() - started
+    print(f"{chambers} chambers, true fluxes −5…500 µg N2O-N m⁻² h⁻¹ (a fifth in −5…5, the rest log-uniform), "
+          f"each its own soil (D_s 0.5–5e-6 m²/s, ε 0.08–0.35, production depth 2–12 cm, leak 0–3e-4 /s, "
+          f"warming 2–5 K), tubing lag 8 s (robot: tubing_lag_s 8, dead band {robot.chamber.dead_band_s} s); "
+          f"{wall:.0f} s")
+    print("error = estimate − true (µg N m⁻² h⁻¹); aim: |error| ≤ 10 % of true + MDF")
+    print(f"{'closure / rule or method':26s} {'n':>5s} {'bias':>8s} {'median':>8s} {'p95|err|':>9s} {'in aim':>7s}")
+    for label in [f"fixed {c:.0f} s" for c in FIXED] + ["adaptive"]:
+        for what in RULES + METHODS:
+            rows = [c for c in cases if c[0] == label and c[1] == what]
+            extra = ""
+            if what in RULES:
+                hmr = sum(r[5] == "HMR" for r in rows)
+                extra = f"HMR chosen {hmr / max(1, len(rows)):.0%}"
+            print(_row(f"{label} {what}", [r[2] for r in rows], [r[3] for r in rows], extra))
+    closures = [c[4] for c in cases if c[0] == "adaptive" and c[1] == "kappa.max"]
+    print(f"adaptive closure: mean {statistics.fmean(closures):.0f} s, median {statistics.median(closures):.0f} s, "
+          f"p95 {np.quantile(closures, 0.95):.0f} s against fixed 300 s "
+          f"({statistics.fmean(closures) / 300:.2f}×); stopped on target {stop_reasons.count('target_se')}, "
+          f"at max_s {stop_reasons.count('max_s')}")
 
 
-def thousand_series(count: int = 1000) -> None:
-    """`missionbot flux` on a data set of ``count`` four-point series (the gasfluxes layout)."""
-    rng = random.Random(7)
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "series.csv"
-        rows = ["ID;V;A;time;C"]
-        for i in range(count):
-            f0, volume = rng.uniform(-0.02, 0.2), rng.uniform(0.4, 0.6)
-            for t in (0.0, 1 / 3, 2 / 3, 1.0):
-                rows.append(f"ID{i};{volume:.4f};1;{t:.6f};{0.4 + f0 / volume * t + rng.gauss(0, 0.01):.6f}")
-        path.write_text("\n".join(rows) + "\n")
-        started = time.perf_counter()
-        out = subprocess.run([sys.executable, "-m", "missionbot.cli", "flux", str(path), "--json"],
-                             capture_output=True, text=True, check=True)
-        wall = time.perf_counter() - started
-    print(f"\nmissionbot flux on {count} series: {wall:.1f} s wall (the process, imports included); "
-          f"summary {out.stdout.splitlines()[-1]}")
+def hmr_arm(chambers: int, seed: int) -> None:
+    """The sanity arm: the headspace is HMR's own formula (κ 1/h), where HMR must be unbiased."""
+    robot = load_robot()
+    rng = random.Random(seed)
+    errors = {m: [] for m in METHODS}
+    for i in range(chambers):
+        flux = math.exp(rng.uniform(math.log(20.0), math.log(500.0)))
+        samples, truth = closure_samples(flux, None, 50000 + i, robot)
+        result = compute_flux(upto(samples, 300.0), CLOSE_AT, robot.chamber, robot.gas, f"h{i}")
+        for method, key in zip(METHODS, ("linear_f0", "robust_f0", "hmr_f0")):
+            if result.record[key] is not None:
+                errors[method].append((result.record[key] - truth) / truth)
+    print(f"\nsanity arm (soil: hmr, κ 1/h, 300 s, {chambers} chambers, fluxes 20–500): relative bias " +
+          ", ".join(f"{m} {statistics.fmean(e):+.2%}" for m, e in errors.items() if e))
+
+
+def stall_and_offset(seed: int) -> None:
+    robot = load_robot()
+    soil = DiffusionSoilSpec(soil_spread=0.0)
+    print("\none chamber, 100 µg N m⁻² h⁻¹, diffusion soil, 180 s closure (kappa.max):")
+    for label, kwargs in (("as is", {}), ("3 s serial stall at 60 s", {"stall_at": CLOSE_AT + 60.0}),
+                          ("60 s clock offset, 50 ppm drift", {"clock_offset_s": 60.0, "drift_ppm": 50.0})):
+        samples, truth = closure_samples(100.0, soil, seed, robot, **kwargs)
+        r = compute_flux(upto(samples, 180.0), CLOSE_AT, robot.chamber, robot.gas, label)
+        value = "no flux: " + str(r.error) if r.value is None else f"{r.value:8.3f} ± {r.se:.3f} ({r.method}, n {r.n})"
+        print(f"  {label:34s} {value}   true {truth:.1f}")
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--per-cell", type=int, default=45, help="chambers per flux size and closure time")
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--chambers", type=int, default=150)
+    parser.add_argument("--hmr-chambers", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
-    simulated_chambers(args.per_cell, (60.0, 300.0))
-    thousand_series()
+    stall_and_offset(args.seed)
+    benchmark(args.chambers, args.seed)
+    hmr_arm(args.hmr_chambers, args.seed)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,15 @@ class Pending:
 
 def add_parser(sub) -> None:
     p = sub.add_parser("flux", help="chamber fluxes (linear, robust linear, HMR, kappa.max) from a file")
-    p.add_argument("file", help="series CSV (ID, V, A, time, C) or an LI-COR analyzer file with --deployments")
+    p.add_argument("file", nargs="?", help="series CSV (ID, V, A, time, C) or an LI-COR analyzer file with "
+                                           "--deployments (or --db: a journal's measurements recomputed)")
+    p.add_argument("--db", default=None, help="recompute the journaled measurements of this journal")
+    p.add_argument("--run", type=int, default=None, help="with --db: the run (default the latest)")
+    p.add_argument("--dead-band", default=None, help="with --db: seconds after t = 0 not used, or auto")
+    p.add_argument("--selection", choices=["kappa.max", "best.flux"], default=None,
+                   help="with --db: the selection rule (default the robot config's gas.selection)")
+    p.add_argument("--tubing-lag-s", type=float, default=None, help="with --db: override chamber.tubing_lag_s")
+    p.add_argument("--robot", default=None, help="with --db: the robot config (chamber V, A, T, p)")
     p.add_argument("--json", action="store_true", help="one JSON object a line, then a summary")
     p.add_argument("--method", choices=["auto", "linear", "robust", "hmr"], default="auto",
                    help="auto: gasfluxes' kappa.max selection (default)")
@@ -165,6 +173,12 @@ def _f_detect(series: Series, args, analyzer: bool, fallback_sigma: float | None
 
 
 def run(args) -> int:
+    if args.db is not None:
+        from . import cli_flux_db
+        return cli_flux_db.run(args)
+    if args.file is None:
+        print("flux: give FILE, or --db JOURNAL", file=sys.stderr)
+        return 2
     started = time.perf_counter()
     path = Path(args.file)
     analyzer = args.deployments is not None

@@ -46,7 +46,7 @@ def test_it_stops_on_precision_within_min_and_max():
     assert never.stop_reason == "max_s" and never.done_s == pytest.approx(20.0)
 
 
-def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monkeypatch):
+def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(ROOT)
     summary = tmp_path / "s.json"
     db = tmp_path / "j.db"
@@ -65,3 +65,16 @@ def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monke
         h2o = con.execute("SELECT MIN(h2o), MAX(h2o) FROM samples").fetchone()
     assert [r[0] for r in rows] == ["target_se", "target_se"] and all(r[1] >= 90 and r[2] > 0 for r in rows)
     assert 11000 < h2o[0] < h2o[1] < 16000  # the headspace grows humid, and the journal keeps it
+    # offline, as an analyst: the same settings give the journaled flux; others give their own
+    capsys.readouterr()
+    assert main(["flux", "--db", str(db), "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert lines[-1]["summary"] == {"run": 1, "measurements": 2, "computed": 2}
+    for line, wp in zip(lines[:-1], waypoints):
+        assert line["flux"] == pytest.approx(line["journaled_flux"], rel=1e-9)
+        assert line["flux"] == pytest.approx(wp["flux"]["value"], abs=1e-3)
+    assert main(["flux", "--db", str(db), "--run", "1", "--dead-band", "30", "--method", "linear", "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()][:-1]
+    assert all(r["method"] == "linear" and r["dead_band_s"] == 30 and r["flux"] != r["journaled_flux"] for r in lines)
+    assert main(["flux", "--db", str(db), "--dead-band", "soon"]) == 2
+    assert main(["flux", "--db", str(tmp_path / "none.db")]) == 2

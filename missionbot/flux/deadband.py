@@ -13,7 +13,9 @@ import numpy as np
 logger = logging.getLogger(__name__)
 
 MIN_POINTS = 10
-TOLERANCE = 0.02  # a start whose residual SE is within 2 % of the best counts as as good
+# a start whose residual SE is within the sampling spread of an RSE (≈ 1/√(2n)), twice over, of the
+# best counts as as good: on a flat, noisy series the least RSE is only noise and the earliest start wins
+SPREAD = 2.0
 
 
 @dataclass(frozen=True)
@@ -37,9 +39,9 @@ def auto_dead_band(t_s, c, max_s: float = 60.0, span_s: float = 60.0, step_s: fl
         x, y = t[inside], c[inside]
         coef = np.polyfit(x, y, 1)
         rse = float(np.sqrt(np.sum((y - np.polyval(coef, x)) ** 2) / (len(x) - 2)))
-        results.append((float(start), rse))
+        results.append((float(start), rse, int(inside.sum())))
     if not results:
         return DeadBand(0.0, None, 0)
-    best = min(rse for _, rse in results)
-    start, rse = next((s, r) for s, r in results if r <= best * (1.0 + TOLERANCE))
+    best, n = min((r, k) for _, r, k in results)
+    start, rse = next((s, r) for s, r, _ in results if r <= best * (1.0 + SPREAD / np.sqrt(2.0 * n)))
     return DeadBand(start, rse, len(results))
