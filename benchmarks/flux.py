@@ -116,12 +116,13 @@ def benchmark(chambers: int, seed: int) -> None:
                     continue
                 aim = 0.1 * abs(truth) + result.mdf
                 cases.append((label, rule, result.value - truth, abs(result.value - truth) <= aim, seconds,
-                              result.method))
+                              result.method, truth, result.mdf))
                 if rule == "kappa.max":
                     for method, key in zip(METHODS, ("linear_f0", "robust_f0", "hmr_f0")):
                         value = result.record[key]
                         if value is not None:
-                            cases.append((label, method, value - truth, abs(value - truth) <= aim, seconds, method))
+                            cases.append((label, method, value - truth, abs(value - truth) <= aim, seconds, method,
+                                          truth, result.mdf))
     wall = time.perf_counter() - started
     print(f"{chambers} chambers, true fluxes −5…500 µg N2O-N m⁻² h⁻¹ (a fifth in −5…5, the rest log-uniform), "
           f"each its own soil (D_s 0.5–5e-6 m²/s, ε 0.08–0.35, production depth 2–12 cm, leak 0–3e-4 /s, "
@@ -137,6 +138,23 @@ def benchmark(chambers: int, seed: int) -> None:
                 hmr = sum(r[5] == "HMR" for r in rows)
                 extra = f"HMR chosen {hmr / max(1, len(rows)):.0%}"
             print(_row(f"{label} {what}", [r[2] for r in rows], [r[3] for r in rows], extra))
+    print("\nby size of the true flux (p95 |error|, in aim; and for |true| < 5 the p95 |error| / MDF):")
+    for label in [f"fixed {c:.0f} s" for c in FIXED] + ["adaptive"]:
+        for rule in RULES:
+            parts = []
+            for lo, hi in ((-6, 5), (5, 50), (50, 501)):
+                rows = [c for c in cases if c[0] == label and c[1] == rule and lo <= abs(c[6]) < hi]
+                if not rows:
+                    continue
+                e = np.abs([r[2] for r in rows])
+                text = f"|true| {lo if lo > 0 else 0}–{hi - 1 if hi > 500 else hi}: {np.quantile(e, 0.95):6.2f} " \
+                       f"({np.mean([r[3] for r in rows]):4.0%})"
+                if hi == 5:
+                    text += f" ×MDF {np.quantile(e / np.array([r[7] for r in rows]), 0.95):4.1f}"
+                else:
+                    text += f" rel {np.quantile(e / np.abs([r[6] for r in rows]), 0.95):5.1%}"
+                parts.append(text)
+            print(f"  {label + ' ' + rule:24s} " + "; ".join(parts))
     closures = [c[4] for c in cases if c[0] == "adaptive" and c[1] == "kappa.max"]
     print(f"adaptive closure: mean {statistics.fmean(closures):.0f} s, median {statistics.median(closures):.0f} s, "
           f"p95 {np.quantile(closures, 0.95):.0f} s against fixed 300 s "

@@ -78,3 +78,23 @@ def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monke
     assert all(r["method"] == "linear" and r["dead_band_s"] == 30 and r["flux"] != r["journaled_flux"] for r in lines)
     assert main(["flux", "--db", str(db), "--dead-band", "soon"]) == 2
     assert main(["flux", "--db", str(tmp_path / "none.db")]) == 2
+
+
+def test_a_chamber_down_input_sets_the_seal_not_the_travel_model():
+    import dataclasses
+    from missionbot.behaviors.chamber import ChamberMove
+    from missionbot.config import load_robot
+    cfg = dataclasses.replace(load_robot().chamber, down_input="chamber_down", travel_s=4.0, timeout_s=10.0)
+    sealed = {"at": 6.5}
+    move = ChamberMove(cfg, True, lambda on: None, lambda: True, lambda: t >= sealed["at"])
+    t = 0.0
+    move.start(t)
+    while move.tick(t) is Status.RUNNING:
+        t += 0.1
+    assert t == pytest.approx(6.5, abs=0.11)  # the switch, though the travel model said 4 s
+    never = ChamberMove(cfg, True, lambda on: None, lambda: True, lambda: False)
+    never.start(0.0)
+    assert [never.tick(k * 0.5) for k in range(23)][-1] is Status.FAILURE  # no seal: the timeout, not a lie
+    timed = ChamberMove(dataclasses.replace(cfg, down_input=None), True, lambda on: None, lambda: True)
+    timed.start(0.0)
+    assert timed.tick(2.0) is Status.RUNNING and timed.tick(4.0) is Status.SUCCESS

@@ -90,3 +90,21 @@ def test_without_an_analyzer_a_measurement_is_a_timer_that_says_so(tmp_path):
     assert all(wp["measured"] and wp["flux"] is None and wp["flags"] == ["no_analyzer"]
                for wp in summary["waypoints"])
     assert all(r["flags"] == "no_analyzer" and r["flux"] is None for r in _records(tmp_path))
+
+
+def test_continue_after_an_analyzer_silent_pause_is_a_fresh_closure_kept_beside_the_old(tmp_path):
+    mission = tmp_path / "continue.yaml"
+    mission.write_text(DEMO.read_text().replace("measure_s: 60}", "measure_s: 60, measure_interrupted: continue}"))
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text("gas: {fluxes: {plot-1: 100}}\nfaults: [{at_s: 40, kind: gas_dropout, duration_s: 10}]\n")
+    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=load_scenario(scenario), record=False, max_sim_s=600)
+    summary = run_mission(load_mission(mission), load_robot(), opts)
+    assert summary["outcome"] == "completed"
+    records = _records(tmp_path)
+    assert [(r["waypoint_id"], r["status"]) for r in records][:2] == [("plot-1", "interrupted"), ("plot-1", "completed")]
+    assert records[0]["stop_reason"] == "interrupted" and records[0]["closure_s"] > 15
+    assert "fresh_closure" in records[1]["flags"].split(",")
+    assert records[1]["measured_s"] == pytest.approx(60.0, abs=0.06)  # a whole closure, not the remainder
+    with sqlite3.connect(tmp_path / "journal.db") as db:
+        kept = dict(db.execute("SELECT measurement_id, COUNT(*) FROM samples GROUP BY measurement_id").fetchall())
+    assert kept[records[0]["id"]] >= 15 and kept[records[1]["id"]] >= 55  # both series kept

@@ -8,12 +8,15 @@ from .base import Status
 
 
 class ChamberMove:
-    def __init__(self, cfg: ChamberConfig, down: bool, set_output, output_live):
-        """``set_output(on)`` commands the relay; ``output_live()`` says the command reaches it."""
+    def __init__(self, cfg: ChamberConfig, down: bool, set_output, output_live, down_input=None):
+        """``set_output(on)`` commands the relay; ``output_live()`` says the command reaches it;
+        ``down_input()``, where the robot has a chamber-down switch (``chamber.down_input``), says
+        the chamber is sealed: lowering is then confirmed by it, not by the travel model."""
         self.cfg = cfg
         self.down = down
         self.set_output = set_output
         self.output_live = output_live
+        self.down_input = down_input if down else None
         self._started = 0.0
         self._confirmed_s = 0.0
         self._last: float | None = None
@@ -30,7 +33,10 @@ class ChamberMove:
         self._last = now
         if self.output_live():
             self._confirmed_s += dt
-        if self._confirmed_s >= self.cfg.travel_s:
+        if self.down_input is not None:
+            if self.down_input():
+                return Status.SUCCESS  # the seal, as the switch reports it: t = 0 of the flux
+        elif self._confirmed_s >= self.cfg.travel_s:
             return Status.SUCCESS
         if now - self._started > self.cfg.timeout_s:
             return Status.FAILURE

@@ -77,6 +77,7 @@ class MissionRunner:
         self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
         self.now = 0.0
+        self.chamber_down_input = None  # the chamber-down switch's reader, where chamber.down_input names one
         if progress is not None:
             self._restore(progress)
 
@@ -196,7 +197,8 @@ class MissionRunner:
 
     def _move_chamber(self, now: float, down: bool) -> None:
         self.chamber.state = "lowering" if down else "raising"
-        self.chamber.move = ChamberMove(self.robot.chamber, down, self.set_chamber, self.chamber_live)
+        self.chamber.move = ChamberMove(self.robot.chamber, down, self.set_chamber, self.chamber_live,
+                                        self.chamber_down_input if self.robot.chamber.down_input else None)
         self.chamber.move.start(now)
 
     def tick(self, now: float, pose: Pose | None) -> DriveCommand:
@@ -341,6 +343,12 @@ class MissionRunner:
             self._move_chamber(now, down=False)
         elif dest == m.MEASURE:
             carried = self.measure_done_s if self.mission.measure_interrupted == "continue" else 0.0
+            if carried > 0 and self.gas_present:
+                # the chamber was raised, its headspace vented: one flux cannot span two closures,
+                # so 'continue' starts a fresh one in full (the interrupted record keeps its series)
+                carried = 0.0
+                self.measure_flags.add("fresh_closure")
+                logger.info("%s: continue after an interruption: a fresh closure", self.waypoint.id)
             if task.adaptive:
                 self.behaviour = AdaptiveMeasurement(task.min_s, task.duration_s, task.until_se, task.until_rel_se,
                                                      self._running_flux, carried)
