@@ -34,7 +34,8 @@ logging.basicConfig(level=logging.ERROR)
 CLOSE_AT = 10.0  # s: the chamber comes down (ambient air before)
 LONGEST = 600.0
 FIXED = (60.0, 180.0, 300.0)
-ADAPTIVE = {"se": 2.0, "rel_se": 0.05, "min_s": 90.0, "max_s": 600.0}
+ADAPTIVE = {"se": 2.0, "rel_se": 0.05, "min_s": 90.0, "max_s": 600.0}  # the issue's example
+TIGHT = {"se": 0.5, "rel_se": 0.01, "min_s": 90.0, "max_s": 600.0}
 RULES = ("kappa.max", "best.flux")
 METHODS = ("linear", "robust linear", "HMR")
 
@@ -75,16 +76,16 @@ def upto(samples, seconds: float):
     return [s for s in samples if s.t <= CLOSE_AT + seconds + 1e-6]
 
 
-def adaptive_stop(samples, robot) -> tuple[float, str]:
+def adaptive_stop(samples, robot, target=ADAPTIVE) -> tuple[float, str]:
     """Where the mission's AdaptiveMeasurement would stop (checked once a second, as it does)."""
-    for second in range(int(ADAPTIVE["min_s"]), int(ADAPTIVE["max_s"]) + 1):
+    for second in range(int(target["min_s"]), int(target["max_s"]) + 1):
         running = running_flux(upto(samples, second), CLOSE_AT, robot.chamber)
         if running is None:
             continue
         flux, se = running
-        if se <= ADAPTIVE["se"] or (flux != 0 and se <= ADAPTIVE["rel_se"] * abs(flux)):
+        if se <= target["se"] or (flux != 0 and se <= target["rel_se"] * abs(flux)):
             return float(second), "target_se"
-    return ADAPTIVE["max_s"], "max_s"
+    return target["max_s"], "max_s"
 
 
 def _row(label: str, errors: list[float], within: list[bool], extra: str = "") -> str:
@@ -100,7 +101,7 @@ def benchmark(chambers: int, seed: int) -> None:
     robot = dataclasses.replace(robot, chamber=dataclasses.replace(robot.chamber, tubing_lag_s=8.0))
     rng = random.Random(seed)
     cases = []  # (label, rule or method, error, within aim, closure)
-    stop_reasons, started = [], time.perf_counter()
+    stop_reasons, tight_reasons, started = [], [], time.perf_counter()
     for i in range(chambers):
         flux, soil = draw_flux(rng), draw_soil(rng)
         samples, truth = closure_samples(flux, soil, seed * 10000 + i, robot)
@@ -108,6 +109,9 @@ def benchmark(chambers: int, seed: int) -> None:
         stop_s, reason = adaptive_stop(samples, robot)
         stop_reasons.append(reason)
         plans.append(("adaptive", stop_s))
+        tight_s, reason = adaptive_stop(samples, robot, TIGHT)
+        tight_reasons.append(reason)
+        plans.append(("adaptive tight", tight_s))
         for label, seconds in plans:
             part = upto(samples, seconds)
             for rule in RULES:
@@ -130,7 +134,7 @@ def benchmark(chambers: int, seed: int) -> None:
           f"{wall:.0f} s")
     print("error = estimate − true (µg N m⁻² h⁻¹); aim: |error| ≤ 10 % of true + MDF")
     print(f"{'closure / rule or method':26s} {'n':>5s} {'bias':>8s} {'median':>8s} {'p95|err|':>9s} {'in aim':>7s}")
-    for label in [f"fixed {c:.0f} s" for c in FIXED] + ["adaptive"]:
+    for label in [f"fixed {c:.0f} s" for c in FIXED] + ["adaptive", "adaptive tight"]:
         for what in RULES + METHODS:
             rows = [c for c in cases if c[0] == label and c[1] == what]
             extra = ""
@@ -139,7 +143,7 @@ def benchmark(chambers: int, seed: int) -> None:
                 extra = f"HMR chosen {hmr / max(1, len(rows)):.0%}"
             print(_row(f"{label} {what}", [r[2] for r in rows], [r[3] for r in rows], extra))
     print("\nby size of the true flux (p95 |error|, in aim; and for |true| < 5 the p95 |error| / MDF):")
-    for label in [f"fixed {c:.0f} s" for c in FIXED] + ["adaptive"]:
+    for label in [f"fixed {c:.0f} s" for c in FIXED] + ["adaptive", "adaptive tight"]:
         for rule in RULES:
             parts = []
             for lo, hi in ((-6, 5), (5, 50), (50, 501)):
@@ -159,7 +163,12 @@ def benchmark(chambers: int, seed: int) -> None:
     print(f"adaptive closure: mean {statistics.fmean(closures):.0f} s, median {statistics.median(closures):.0f} s, "
           f"p95 {np.quantile(closures, 0.95):.0f} s against fixed 300 s "
           f"({statistics.fmean(closures) / 300:.2f}×); stopped on target {stop_reasons.count('target_se')}, "
-          f"at max_s {stop_reasons.count('max_s')}")
+          f"at max_s {stop_reasons.count('max_s')} (until se {ADAPTIVE['se']}, rel_se {ADAPTIVE['rel_se']})")
+    closures = [c[4] for c in cases if c[0] == "adaptive tight" and c[1] == "kappa.max"]
+    print(f"adaptive tight: mean {statistics.fmean(closures):.0f} s, median {statistics.median(closures):.0f} s, "
+          f"p95 {np.quantile(closures, 0.95):.0f} s ({statistics.fmean(closures) / 300:.2f}× fixed 300 s); "
+          f"stopped on target {tight_reasons.count('target_se')}, at max_s {tight_reasons.count('max_s')} "
+          f"(until se {TIGHT['se']}, rel_se {TIGHT['rel_se']})")
 
 
 def hmr_arm(chambers: int, seed: int) -> None:
