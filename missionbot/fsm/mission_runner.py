@@ -121,7 +121,9 @@ class MissionRunner:
             measurement_id, self.measure_done_s = interrupted
             with self.journal.transaction():
                 self.journal.close_measurement(measurement_id, None, self.measure_done_s, "interrupted", "unknown")
-                self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart")))
+                self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart"),
+                                                                 closure_s=self.measure_done_s,
+                                                                 stop_reason="interrupted"))
         self.machine.machine.set_state(m.PAUSED)
         self.pause_reason = "restart"
 
