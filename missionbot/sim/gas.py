@@ -16,7 +16,6 @@ import random
 from dataclasses import dataclass
 
 from ..scenario import GasSpec
-from .soil import AnalyzerLine, SoilChamber
 
 logger = logging.getLogger(__name__)
 
@@ -57,10 +56,12 @@ class SimGasAnalyzer:
         self.height_m = height_m
         self.ug_per_ppb = N2O_N_MOLAR_MASS * pressure_pa / (GAS_CONSTANT * temperature_k) * 1e-3
         self.temperature_k, self.pressure_pa = temperature_k, pressure_pa
-        self.soil: SoilChamber | None = None  # the diffusion arm: this closure's soil column
-        d = spec.diffusion
-        self.line = AnalyzerLine(d.tubing_lag_s, d.mixing_tau_s, d.noise_ar1, spec.noise_ppb, rng) \
-            if spec.soil == "diffusion" else None
+        self.soil = None  # the diffusion arm: this closure's soil column (sim/soil.py, imported only then)
+        self.line = None
+        if spec.soil == "diffusion":
+            from .soil import AnalyzerLine
+            d = spec.diffusion
+            self.line = AnalyzerLine(d.tubing_lag_s, d.mixing_tau_s, d.noise_ar1, spec.noise_ppb, rng)
         self._last_tick: float | None = None
         self.period = 1.0 / rate_hz
         self.columns = list(COLUMNS)
@@ -117,6 +118,7 @@ class SimGasAnalyzer:
         if chamber_down and not self._closed:
             plot, flux = self.flux_at(x, y)
             if self.line is not None:  # the independent soil: its own pre-closure surface flux is the truth
+                from .soil import SoilChamber
                 self.soil = SoilChamber(self.spec.diffusion, flux, self.spec.ambient_ppb, self.height_m,
                                         self.temperature_k, self.pressure_pa, self.rng)
                 self.soil.close()
