@@ -50,7 +50,7 @@ def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monke
     monkeypatch.chdir(ROOT)
     summary = tmp_path / "s.json"
     db = tmp_path / "j.db"
-    assert main(["run", "missions/adaptive.yaml", "--scenario", "scenarios/soil-diffusion.yaml", "--no-record",
+    assert main(["run", "missions/adaptive.yaml", "--scenario", "scenarios/soils/diffusion.yaml", "--no-record",
                  "--db", str(db), "--summary", str(summary)]) == 0
     waypoints = json.loads(summary.read_text())["waypoints"]
     for wp in waypoints:
