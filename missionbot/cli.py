@@ -277,7 +277,8 @@ def _cmd_records(args) -> int:
     journal.close()
     columns = ["id", "run_id", "mission", "waypoint_id", "status", "start_utc", "end_utc", "duration_s",
                "measured_s", "x", "y", "heading_deg", "park_error_m", "park_error_deg", "chamber", "gas", "closure_t",
-               "flux", "flux_se", "flux_method", "flux_n", "flux_r", "flags", "true_flux"]
+               "flux", "flux_se", "flux_method", "flux_n", "flux_r", "flags", "true_flux",
+               "closure_s", "stop_reason", "dead_band_s", "mdf", "f_detect"]
     if args.csv:
         writer = csv.DictWriter(sys.stdout, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()

@@ -57,6 +57,7 @@ def earlier_results(results: list[WaypointResult], records: list[dict]) -> None:
         result.flags = sorted(set(result.flags) | set(flags) | {"resumed"})
         if r.get("flux") is not None or r.get("flux_method") is not None:
             result.flux = {"value": r["flux"], "se": r["flux_se"], "method": r["flux_method"], "n": r["flux_n"],
-                           "units": UNITS, "r": r["flux_r"], "flags": flags}
+                           "units": UNITS, "r": r["flux_r"], "flags": flags,
+                           **{k: r.get(k) for k in ("closure_s", "stop_reason", "dead_band_s", "mdf", "f_detect")}}
             if r.get("true_flux") is not None:
                 result.flux["true"] = r["true_flux"]
