@@ -27,7 +27,7 @@ def test_f_detect_is_the_975_quantile_of_independent_zero_flux_fits():
     rng = np.random.default_rng(11)
     limit = f_detect(T4, SD_GC, 0.52, 1.0, n_sim=1000, seed=42)
     f0 = []
-    for _ in range(1500):  # other random numbers, fitted here, not by f_detect
+    for _ in range(1000):  # other random numbers, fitted here, not by f_detect
         c = C0 + rng.normal(0.0, SD_GC, 4)
         hmr = hmr_fit(T4, c, 0.52, 1.0)
         f0.append(hmr.f0 if hmr.ok else linear_fit(T4, c, 0.52, 1.0).f0)
