@@ -8,12 +8,15 @@ from .base import Status
 
 
 class ChamberMove:
-    def __init__(self, cfg: ChamberConfig, down: bool, set_output, output_live):
-        """``set_output(on)`` commands the relay; ``output_live()`` says the command reaches it."""
+    def __init__(self, cfg: ChamberConfig, down: bool, set_output, output_live, down_input=None):
+        """``set_output(on)`` commands the relay; ``output_live()`` says the command reaches it;
+        ``down_input()``, where the robot has a chamber-down switch (``chamber.down_input``), says
+        the chamber is sealed: lowering is then confirmed by it, not by the travel model."""
         self.cfg = cfg
         self.down = down
         self.set_output = set_output
         self.output_live = output_live
+        self.down_input = down_input if down else None
         self._started = 0.0
         self._confirmed_s = 0.0
         self._last: float | None = None
@@ -30,7 +33,10 @@ class ChamberMove:
         self._last = now
         if self.output_live():
             self._confirmed_s += dt
-        if self._confirmed_s >= self.cfg.travel_s:
+        if self.down_input is not None:
+            if self.down_input():
+                return Status.SUCCESS  # the seal, as the switch reports it: t = 0 of the flux
+        elif self._confirmed_s >= self.cfg.travel_s:
             return Status.SUCCESS
         if now - self._started > self.cfg.timeout_s:
             return Status.FAILURE
@@ -57,3 +63,35 @@ class Measurement:
     @property
     def remaining_s(self) -> float:
         return max(0.0, self.duration_s - self.done_s)
+
+
+class AdaptiveMeasurement(Measurement):
+    """A closure that lasts until the running flux is precise enough: its standard error at most
+    ``target_se`` or its relative SE at most ``target_rel_se`` (either), after ``min_s`` and
+    never beyond ``max_s``. It stops on precision, never on significance (which would bias the
+    estimate toward fluxes that happen to look large). ``precision()`` → (flux, se) or None."""
+
+    def __init__(self, min_s: float, max_s: float, target_se: float | None, target_rel_se: float | None,
+                 precision, done_s: float = 0.0):
+        super().__init__(max_s, done_s)
+        self.min_s, self.target_se, self.target_rel_se = min_s, target_se, target_rel_se
+        self.precision = precision
+        self.stop_reason: str | None = None
+        self._checked_s = -1
+
+    def tick(self, now: float) -> Status:
+        if super().tick(now) is Status.SUCCESS:
+            self.stop_reason = "max_s"
+            return Status.SUCCESS
+        if self.done_s < self.min_s or int(self.done_s) == self._checked_s:
+            return Status.RUNNING
+        self._checked_s = int(self.done_s)  # once a second
+        running = self.precision()
+        if running is None:
+            return Status.RUNNING
+        flux, se = running
+        if (self.target_se is not None and se <= self.target_se) or \
+                (self.target_rel_se is not None and flux != 0 and se <= self.target_rel_se * abs(flux)):
+            self.stop_reason = "target_se"
+            return Status.SUCCESS
+        return Status.RUNNING

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
 from ..behaviors.base import Goal, Status
-from ..behaviors.chamber import ChamberMove, Measurement
-from ..behaviors.measure import Sample, compute_flux, sample_of
+from ..behaviors.chamber import AdaptiveMeasurement, ChamberMove, Measurement
+from ..behaviors.measure import Sample, compute_flux, running_flux, sample_of
 from ..behaviors.graceful import MotionLimits
 from ..behaviors.park import PrecisionPark
 from ..config import RobotConfig
@@ -77,6 +77,7 @@ class MissionRunner:
         self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
         self.now = 0.0
+        self.chamber_down_input = None  # the chamber-down switch's reader, where chamber.down_input names one
         if progress is not None:
             self._restore(progress)
 
@@ -120,7 +121,9 @@ class MissionRunner:
             measurement_id, self.measure_done_s = interrupted
             with self.journal.transaction():
                 self.journal.close_measurement(measurement_id, None, self.measure_done_s, "interrupted", "unknown")
-                self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart")))
+                self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart"),
+                                                                 closure_s=self.measure_done_s,
+                                                                 stop_reason="interrupted"))
         self.machine.machine.set_state(m.PAUSED)
         self.pause_reason = "restart"
 
@@ -162,7 +165,9 @@ class MissionRunner:
             flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
             with self.journal.transaction():
                 self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
-                self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags))
+                self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags,
+                                                                      closure_s=self.measure_done_s,
+                                                                      stop_reason="interrupted"))
             self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
             self.measurement_id = None
         self.pause_reason = reason
@@ -194,7 +199,8 @@ class MissionRunner:
 
     def _move_chamber(self, now: float, down: bool) -> None:
         self.chamber.state = "lowering" if down else "raising"
-        self.chamber.move = ChamberMove(self.robot.chamber, down, self.set_chamber, self.chamber_live)
+        self.chamber.move = ChamberMove(self.robot.chamber, down, self.set_chamber, self.chamber_live,
+                                        self.chamber_down_input if self.robot.chamber.down_input else None)
         self.chamber.move.start(now)
 
     def tick(self, now: float, pose: Pose | None) -> DriveCommand:
@@ -247,19 +253,27 @@ class MissionRunner:
             self.samples.extend(fresh)
             self.journal.add_samples(self.measurement_id, fresh)
 
+    def _running_flux(self) -> tuple[float, float] | None:
+        if not self.gas_present or self.closure_t is None or not self.samples:
+            return None
+        return running_flux(self.samples, self.closure_t, self.robot.chamber)
+
     def _measurement_done(self, now: float, pose: Pose | None) -> None:
         """The flux, then the record's close and the next phase in one transaction: a kill leaves
         either the measurement open (and the phase Measure) or both done."""
         result, wp_result = None, self.results[self.index]
         true_flux = self.gas_truth() if self.gas_truth is not None else None
         place = tuple(sorted(self.measure_flags))
+        closure_s = self.behaviour.done_s
+        stop_reason = getattr(self.behaviour, "stop_reason", None) or "fixed"
         if self.gas_present:
             result = compute_flux(self.samples, self.closure_t if self.closure_t is not None else now,
-                                  self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}")
+                                  self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}",
+                                  self.robot.gas.selection)
             fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags + place,
-                                true_flux)
+                                true_flux, closure_s, stop_reason, result.dead_band_s, result.mdf, result.f_detect)
         else:
-            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux)
+            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux, closure_s, stop_reason)
         with self.journal.transaction():
             self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
             self.journal.set_flux(self.measurement_id, fields)
@@ -267,7 +281,7 @@ class MissionRunner:
             self.measure_done_s = 0.0
             wp_result.measured = True
             if result is not None:
-                wp_result.take_flux(result, true_flux)
+                wp_result.take_flux(result, true_flux, closure_s, stop_reason)
             wp_result.flags = sorted(set(wp_result.flags) | set(fields.flags))
             self._task_done(now, pose)
 
@@ -331,7 +345,17 @@ class MissionRunner:
             self._move_chamber(now, down=False)
         elif dest == m.MEASURE:
             carried = self.measure_done_s if self.mission.measure_interrupted == "continue" else 0.0
-            self.behaviour = Measurement(task.duration_s, carried)
+            if carried > 0 and self.gas_present:
+                # the chamber was raised, its headspace vented: one flux cannot span two closures,
+                # so 'continue' starts a fresh one in full (the interrupted record keeps its series)
+                carried = 0.0
+                self.measure_flags.add("fresh_closure")
+                logger.info("%s: continue after an interruption: a fresh closure", self.waypoint.id)
+            if task.adaptive:
+                self.behaviour = AdaptiveMeasurement(task.min_s, task.duration_s, task.until_se, task.until_rel_se,
+                                                     self._running_flux, carried)
+            else:
+                self.behaviour = Measurement(task.duration_s, carried)
             self.behaviour.start(now)
             p = pose or Pose(float("nan"), float("nan"), 0.0)
             result = self.results[self.index]

@@ -29,13 +29,16 @@ class WaypointResult:
                 out[key] = round(value, 4)
         return out
 
-    def take_flux(self, result: FluxResult, true_flux: float | None) -> None:
+    def take_flux(self, result: FluxResult, true_flux: float | None, closure_s: float | None = None,
+                  stop_reason: str | None = None) -> None:
         def rounded(value):
             return None if value is None else round(value, 4)
 
         self.flux = {"value": rounded(result.value), "se": rounded(result.se), "method": result.method,
                      "n": result.n, "units": UNITS, "r": rounded(result.r), "flags": list(result.flags),
-                     "curve": result.curve} | ({"error": result.error} if result.error else {}) | \
+                     "curve": result.curve, "closure_s": rounded(closure_s), "stop_reason": stop_reason,
+                     "dead_band_s": rounded(result.dead_band_s), "mdf": rounded(result.mdf),
+                     "f_detect": rounded(result.f_detect)} | ({"error": result.error} if result.error else {}) | \
                     ({} if true_flux is None else {"true": round(true_flux, 4)})
         self.flags = sorted(set(self.flags) | set(result.flags))
 
@@ -54,6 +57,7 @@ def earlier_results(results: list[WaypointResult], records: list[dict]) -> None:
         result.flags = sorted(set(result.flags) | set(flags) | {"resumed"})
         if r.get("flux") is not None or r.get("flux_method") is not None:
             result.flux = {"value": r["flux"], "se": r["flux_se"], "method": r["flux_method"], "n": r["flux_n"],
-                           "units": UNITS, "r": r["flux_r"], "flags": flags}
+                           "units": UNITS, "r": r["flux_r"], "flags": flags,
+                           **{k: r.get(k) for k in ("closure_s", "stop_reason", "dead_band_s", "mdf", "f_detect")}}
             if r.get("true_flux") is not None:
                 result.flux["true"] = r["true_flux"]
