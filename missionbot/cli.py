@@ -41,6 +41,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--summary", default=None, help="write the run summary JSON here")
     run.add_argument("--can-log", default=None, help="write CAN traffic (.log candump, .asc, .blf)")
     run.add_argument("--max-sim-s", type=float, default=3600.0)
+    run.add_argument("--stuck-s", type=float, default=None,
+                     help="end the run as stuck after this long (simulated) with no phase change, no distance")
     run.add_argument("--pad", dest="pad_script", default=None,
                      help="scripted pad timeline (simulation; default: the scenario's pad)")
     run.add_argument("--resume", action="store_true", help="continue this mission where the journal left it")
@@ -105,7 +107,7 @@ def _cmd_run(args) -> int:
                       seed=args.seed, realtime=args.realtime, scenario=scenario, pad_script=pad_script,
                       can_log=args.can_log, max_sim_s=args.max_sim_s, db=args.db, resume=args.resume,
                       wait_for_pad=args.wait_for_pad, record=not args.no_record, record_path=args.record_path,
-                      view=args.view)
+                      view=args.view, stuck_after_s=args.stuck_s)
     summary = run_mission(mission, robot, opts)
     text = json.dumps(summary, indent=2)
     if args.summary:

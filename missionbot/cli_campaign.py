@@ -16,6 +16,10 @@ def add_parser(sub) -> None:
                    help="a Dask scheduler tcp://HOST:PORT, or local for a LocalCluster on 127.0.0.1")
     p.add_argument("--limit", type=int, default=None, help="stop after this many runs (continue later)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run again the runs that did not finish by themselves (an exception, a lost worker)")
+    p.add_argument("--force-new", action="store_true",
+                   help="DIR holds another spec's or other code's campaign: set it aside and start anew")
 
 
 def run(args) -> int:
@@ -32,13 +36,22 @@ def run(args) -> int:
         return 0
     from .campaign.engine import run_campaign
     from .campaign.spec import load_campaign
+    from .campaign.version import CampaignError
 
     if not args.out:
         print("campaign: --out DIR is needed", file=sys.stderr)
         return 2
     spec = load_campaign(args.spec)
-    result = run_campaign(spec, Path(args.out), args.workers, args.scheduler, progress=not args.quiet,
-                          limit=args.limit)
+    try:
+        result = run_campaign(spec, Path(args.out), args.workers, args.scheduler, progress=not args.quiet,
+                              limit=args.limit, retry_failed=args.retry_failed, force_new=args.force_new)
+    except CampaignError as exc:
+        print(f"campaign: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ncampaign: interrupted; what was queued is cancelled, the stored runs are kept "
+              "(run the same command to continue)", file=sys.stderr)
+        return 130
     state = "complete" if result["complete"] else f"stopped after {result['done']} of {result['runs']}"
     print(f"campaign {state}: {result['ran_now']} runs now in {result['wall_s']:.1f} s, "
           f"{result['violations']} with invariant violations; tables in {args.out}")

@@ -24,6 +24,7 @@ from .record.journal import Journal
 from .record.viewer import VIEWER_PORT
 from .scenario import Scenario
 from .session import open_session
+from .stuck import StuckWatcher
 
 logger = logging.getLogger(__name__)
 
@@ -56,6 +57,7 @@ class RunOptions:
     record_path: str | None = None  # default runs/<mission>-<run id>.rrd
     view: bool = False  # also stream the recording live to a viewer
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
+    stuck_after_s: float | None = None  # no phase change, no distance this long (simulated): outcome stuck
 
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
@@ -102,6 +104,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
 
         injector = FaultInjector(sim, scenario.faults)
         session.runtime.add("faults", 100.0, injector.tick)
+    stuck = StuckWatcher(opts.stuck_after_s) if opts.stuck_after_s else None
 
     def control(now: float) -> None:
         nonlocal reported
@@ -125,6 +128,9 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                 _write_summary(recorder, summary_of(RUNNING))
         if opts.observer is not None:
             opts.observer(now, session, executive)
+        if stuck is not None and stuck.tick(now, (runner.index, runner.state, executive.mode.state),
+                                            _position(sim, ekf)):
+            session.runtime.stop()
 
     def summary_of(outcome: str) -> dict:
         return {
@@ -142,7 +148,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "run_id": run_id, "resumed": progress is not None, "mission_state": runner.state,
             "transitions": [{"t_s": round(t.t, 3), "machine": t.machine, "from": t.source, "to": t.dest,
                              "cause": t.cause} for t in executive.transitions],
-        } | ({"recording": str(recorder.path)} if recorder is not None else {})
+        } | ({"recording": str(recorder.path)} if recorder is not None else {}) | \
+            ({"stuck": stuck.as_json()} if stuck is not None and stuck.cause else {})
 
     reported = None  # (waypoint, phase, faults) of the summary last written beside the recording
     wall_start = time.monotonic()
@@ -163,6 +170,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         if not stopped_by:
             session.runtime.run(until=lambda now: runner.finished, duration=opts.max_sim_s)
         outcome = {"Done": "completed", "Failed": "failed"}.get(runner.state, "aborted")
+        if stuck is not None and stuck.cause and not runner.finished:
+            outcome = "stuck"
         if stopped_by and not runner.finished:
             outcome = "interrupted"
             logger.warning("stopped by %s: zero, disable, pre-operational", signal.Signals(stopped_by[0]).name)
@@ -185,6 +194,11 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         recorder.finish(session.clock.now(), summary, mission)
         _write_summary(recorder, summary)
     return summary
+
+
+def _position(sim, ekf) -> tuple[float, float] | None:
+    pose = sim.true_pose if sim is not None else (ekf.pose if ekf.initialised else None)
+    return None if pose is None else (pose.x, pose.y)
 
 
 RUNNING = "running"  # the outcome in the summary a run keeps beside its recording until it ends

@@ -1,45 +1,46 @@
 """Running a campaign: a local process pool (the default), or a Dask distributed cluster
 (``tcp://HOST:PORT``, or ``local`` for a LocalCluster on 127.0.0.1). Each run's result is written
 to DIR/runs/<run>.json as it comes in, so a campaign stopped half-way continues where it stopped;
-a violation's run is played again in DIR/violations/run-<n>/ with its files and a recording."""
+DIR/campaign.json holds the spec's hash and the code version, so a resume never mixes the results
+of another spec or other code; a violation's run is played again in DIR/violations/run-<n>/ with
+its files and a recording."""
 from __future__ import annotations
 
 import concurrent.futures
 import json
 import logging
 import os
+import shutil
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
-from .execute import execute
+from . import invariants
+from .execute import RunJob, execute, job_for
 from .spec import CampaignSpec, RunTask, tasks
 from .tables import write_tables
+from .version import CampaignError, code_version, spec_hash
 
 logger = logging.getLogger(__name__)
 
 
-def _quiet_execute(spec: CampaignSpec, task: RunTask) -> dict:
-    """``execute`` in a worker: the simulated robot's warnings are the result's business, not the log's."""
-    logging.getLogger("missionbot").setLevel(logging.ERROR)
-    logging.getLogger().setLevel(logging.ERROR)
-    return execute(spec, task)
-
-
 @dataclass
 class Progress:
+    """The default progress report: a line on stderr. Any ``on_result(result, done, total)`` will do."""
+
     total: int
     done: int = 0
     failed: int = 0
-    started: float = 0.0
+    started: float = field(default_factory=time.monotonic)
     stream: object = sys.stderr
 
-    def tick(self, result: dict) -> None:
-        self.done += 1
+    def __call__(self, result: dict, done: int, total: int) -> None:
+        self.done, self.total = done, total
         self.failed += bool(result["violations"])
         elapsed = time.monotonic() - self.started
-        eta = elapsed / self.done * (self.total - self.done)
+        eta = elapsed / max(self.done, 1) * (self.total - self.done)
         print(f"\r{self.done}/{self.total} runs, {self.failed} with violations, "
               f"{elapsed:.0f} s, ETA {eta:.0f} s   ", end="", file=self.stream, flush=True)
 
@@ -65,29 +66,72 @@ def finished(out: Path) -> dict[int, dict]:
     return results
 
 
+def failed(result: dict) -> bool:
+    """A run that did not finish by itself (an uncaught exception, a lost worker): --retry-failed."""
+    return any(invariants.kind_of(v) in invariants.FAILED_KINDS for v in result["violations"])
+
+
+def claim(spec: CampaignSpec, out: Path, force_new: bool = False) -> dict:
+    """DIR belongs to this spec and this code: a new DIR is marked so, and a DIR of another spec or
+    other code is refused (or, with ``force_new``, its results moved aside and a new campaign begun)."""
+    marker = out / "campaign.json"
+    mine = {"spec_hash": spec_hash(spec), "code_version": code_version(), "spec": spec.source}
+    if marker.exists() and (out / "runs").exists():
+        theirs = json.loads(marker.read_text())
+        differs = [k for k in ("spec_hash", "code_version") if theirs.get(k) != mine[k]]
+        if differs and not force_new:
+            what = " and ".join({"spec_hash": "another spec", "code_version": "other code"}[k] for k in differs)
+            raise CampaignError(
+                f"{out} holds a campaign of {what} ({', '.join(f'{k} {theirs.get(k)} here, {mine[k]} now' for k in differs)}): "
+                "its results would be mixed with these. Use another --out, or --force-new to set them aside")
+        if differs:
+            aside = out / f"replaced-{theirs.get('spec_hash')}-{int(time.time())}"
+            aside.mkdir()
+            for name in ("runs", "violations", "runs.parquet", "waypoints.parquet", "violations.json", "campaign.json"):
+                if (out / name).exists():
+                    shutil.move(str(out / name), aside / name)
+            logger.warning("the earlier campaign in %s is now in %s", out, aside)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    part = marker.with_suffix(".part")
+    part.write_text(json.dumps(mine, indent=2) + "\n")
+    os.replace(part, marker)
+    return mine
+
+
 def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None, scheduler: str | None = None,
-                 progress: bool = True, limit: int | None = None) -> dict:
-    """Every task not yet in ``out``; then the tables. ``limit``: stop after this many new runs."""
+                 progress: bool | Callable = True, limit: int | None = None, retry_failed: bool = False,
+                 force_new: bool = False) -> dict:
+    """Every task not yet in ``out``; then the tables. ``limit``: stop after this many new runs;
+    ``progress``: True for a line on stderr, or a callable ``(result, done, total)``."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "runs").mkdir(exist_ok=True)
-    (out / "spec.yaml").write_text(Path(spec.source).read_text()) if spec.source else None
+    mark = claim(spec, out, force_new)
+    if spec.source:
+        (out / "spec.yaml").write_text(Path(spec.source).read_text())
     done = finished(out)
-    todo = [t for t in tasks(spec) if t.run not in done]
+    todo = [t for t in tasks(spec) if t.run not in done or retry_failed and failed(done[t.run])]
     if limit is not None:
         todo = todo[:limit]
-    bar = Progress(len(todo), started=time.monotonic()) if progress and todo else None
-    wall = time.monotonic()
-    for result in _engine(spec, todo, workers, scheduler):
-        if result["outcome"] == "interrupted":  # Ctrl-C reached the worker too: it runs again next time
-            continue
-        _store(out, result)
-        done[result["run"]] = result
-        if bar is not None:
-            bar.tick(result)
-    if bar is not None:
-        bar.close()
+    for task in todo:
+        if task.run in done:  # run again: its replay folder is of the old result
+            shutil.rmtree(out / "violations" / f"run-{task.run}", ignore_errors=True)
+    bar = (Progress(len(todo)) if progress is True else progress or None) if todo else None
+    wall, count = time.monotonic(), 0
+    jobs = (job_for(spec, task, mark["code_version"]) for task in todo)
+    try:
+        for result in _engine(jobs, workers, scheduler, mark):
+            if result["outcome"] == "interrupted":  # Ctrl-C reached the worker too: it runs again next time
+                continue
+            _store(out, result)
+            done[result["run"]] = result
+            count += 1
+            if bar is not None:
+                bar(result, count, len(todo))
+    finally:
+        if isinstance(bar, Progress):
+            bar.close()
     wall = time.monotonic() - wall
-    kept = [r for r in done.values() if r["violations"] and not (out / "violations" / f"run-{r['run']}").exists()]
+    kept = [r for r in done.values() if r["violations"] and not (out / "violations" / f"run-{r['run']}").exists()
+            and not any(invariants.kind_of(v) == "worker_lost" for v in r["violations"])]
     if kept:  # played again here, in parallel, with their files and a recording
         with concurrent.futures.ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
             list(pool.map(_keep_violation, [spec] * len(kept), [out] * len(kept), kept))
@@ -95,37 +139,16 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None, sche
     complete = all_runs <= set(done)
     if complete:
         write_tables(out, [done[r] for r in sorted(all_runs)])
-    return {"runs": len(all_runs), "ran_now": len(todo), "done": len(set(done) & all_runs), "complete": complete,
+    return {"runs": len(all_runs), "ran_now": count, "done": len(set(done) & all_runs), "complete": complete,
             "violations": sum(bool(done[r]["violations"]) for r in all_runs if r in done), "wall_s": wall}
 
 
-def _engine(spec: CampaignSpec, todo: list[RunTask], workers: int | None, scheduler: str | None):
-    if not todo:
-        return
-    if scheduler is None:
-        with concurrent.futures.ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            futures = [pool.submit(_quiet_execute, spec, task) for task in todo]
-            for future in concurrent.futures.as_completed(futures):
-                yield future.result()
-        return
-    from dask.distributed import Client, LocalCluster, as_completed
+def _engine(jobs, workers: int | None, scheduler: str | None, mark: dict):
+    from .backends import dask_results, pool_results
 
-    cluster = None
-    if scheduler == "local":  # a try-out cluster on this machine, listening on loopback only
-        cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    try:
-        futures = [client.submit(_quiet_execute, spec, task, key=f"missionbot-run-{task.run}-{task.seed}",
-                                 pure=False, retries=3) for task in todo]
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    if scheduler is None:
+        return pool_results(jobs, workers or os.cpu_count() or 1)
+    return dask_results(jobs, scheduler, workers, mark["spec_hash"], mark["code_version"])
 
 
 def _keep_violation(spec: CampaignSpec, out: Path, result: dict) -> None:
@@ -133,15 +156,17 @@ def _keep_violation(spec: CampaignSpec, out: Path, result: dict) -> None:
     task = RunTask(result["run"], result["seed"], _mission_index(spec, result), tuple(result["params"].items()))
     folder = out / "violations" / f"run-{task.run}"
     logging.getLogger("missionbot").setLevel(logging.ERROR)
-    replay = execute(spec, task, keep=folder)
+    job: RunJob = job_for(spec, task)
+    replay = execute(job, keep=folder)
     robot = _robot_file(spec, task, folder)
     command = (f"missionbot run {folder / 'mission.yaml'} --scenario {folder / 'scenario.yaml'} "
-               f"--seed {task.seed}" + (f" --robot {robot}" if robot else "") + f" --db {folder / 'replay.db'}")
+               f"--seed {task.seed} --max-sim-s {job.max_sim_s:g}" + (f" --robot {robot}" if robot else "")
+               + (f" --stuck-s {job.stuck_s:g}" if job.stuck_s else "") + f" --db {folder / 'replay.db'}")
     (folder / "replay.txt").write_text(command + "\n" + "\n".join(replay["violations"]) + "\n")
 
 
 def _mission_index(spec: CampaignSpec, result: dict) -> int:
-    return result["seed"] % len(spec.missions)
+    return next(t.mission_index for t in tasks(spec) if t.run == result["run"])
 
 
 def _robot_file(spec: CampaignSpec, task: RunTask, folder: Path) -> Path | None:

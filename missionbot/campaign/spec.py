@@ -56,6 +56,7 @@ class CampaignSpec:
     params: dict[str, list[Any]] = field(default_factory=dict)
     robot: Optional[str] = None
     max_sim_s: float = 1800.0
+    stuck_s: Optional[float] = 300.0  # no phase change, no distance this long (simulated): outcome stuck
     source: str = ""
 
     @property

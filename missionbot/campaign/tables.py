@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 from pathlib import Path
+
+from .invariants import kind_of, reported_radius95
 
 logger = logging.getLogger(__name__)
 
@@ -18,7 +21,9 @@ def run_rows(results: list[dict]) -> list[dict]:
         row.update({f"param.{k}": v for k, v in sorted(r["params"].items())})
         row.update(outcome=r["outcome"], sim_time_s=r["sim_time_s"], violations=list(r["violations"]),
                    heading_rmse_deg=est.get("heading_rmse_deg"), position_rmse_m=est.get("position_rmse_m"),
-                   gps_rejected=est.get("gps_rejected"), error=r.get("error"))
+                   gps_rejected=est.get("gps_rejected"), error=r.get("error"),
+                   violation_kinds=sorted({kind_of(v) for v in r["violations"]}),
+                   stuck_cause=(r.get("stuck") or {}).get("cause"), wall_time_s=r.get("wall_time_s"))
         rows.append(row)
     return rows
 
@@ -33,6 +38,7 @@ def waypoint_rows(results: list[dict]) -> list[dict]:
             row.update({f"param.{k}": v for k, v in sorted(r["params"].items())})
             row.update({k: v for k, v in wp.items() if k not in ("flux", "flags", "id")})
             row["flags"] = ",".join(wp.get("flags") or [])
+            row["radius95_reported_m"] = reported_radius95(wp)
             for key in ("value", "se", "method", "n", "true"):
                 row[f"flux_{key}"] = flux.get(key)
             value, true = flux.get("value"), flux.get("true")
@@ -44,8 +50,15 @@ def waypoint_rows(results: list[dict]) -> list[dict]:
 def write_tables(out: Path, results: list[dict]) -> None:
     import pandas as pd
 
-    pd.DataFrame(run_rows(results)).to_parquet(out / "runs.parquet", index=False)
-    pd.DataFrame(waypoint_rows(results)).to_parquet(out / "waypoints.parquet", index=False)
-    (out / "violations.json").write_text(json.dumps(
-        [{"run": r["run"], "seed": r["seed"], "violations": r["violations"]} for r in results if r["violations"]],
-        indent=2) + "\n")
+    _atomic(out / "runs.parquet", lambda p: pd.DataFrame(run_rows(results)).to_parquet(p, index=False))
+    _atomic(out / "waypoints.parquet", lambda p: pd.DataFrame(waypoint_rows(results)).to_parquet(p, index=False))
+    text = json.dumps([{"run": r["run"], "seed": r["seed"], "violations": r["violations"]}
+                       for r in results if r["violations"]], indent=2) + "\n"
+    _atomic(out / "violations.json", lambda p: p.write_text(text))
+
+
+def _atomic(path: Path, write) -> None:
+    """Written whole or not at all: a temporary file beside it, then renamed over it."""
+    part = path.with_name(path.name + ".part")
+    write(part)
+    os.replace(part, path)
