@@ -1,0 +1,152 @@
+"""Campaign integrity: each invariant fails when it should (the misleading radius, flagged or not);
+a run with nobody to help it ends early as `stuck`; a DIR of another spec is refused, --force-new
+sets it aside, --retry-failed runs failed runs again; a run that kills its process is that run's
+`worker_lost` and the campaign goes on (and a resume does not run it again); Ctrl-C returns at once;
+a worker without missionbot, or with other code, is refused with a clear error."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pd = pytest.importorskip("pandas", reason="pandas is needed for the campaign tables")
+
+from missionbot.campaign import invariants  # noqa: E402
+from missionbot.campaign.backends import TEST_KILL_ENV, check_workers  # noqa: E402
+from missionbot.campaign.engine import run_campaign  # noqa: E402
+from missionbot.campaign.spec import load_campaign  # noqa: E402
+from missionbot.campaign.version import CampaignError, code_version, worker_probe  # noqa: E402
+from missionbot.cli import main  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT = ROOT / "missions" / "short.yaml"
+
+
+def _wp(true_m, sigma_m=None, radius_m=None, flags=()):
+    return {"id": "plot-1", "measured": True, "park_error_true_m": true_m, "position_sigma_m": sigma_m,
+            "flags": list(flags)} | ({"radius95_m": radius_m} if radius_m is not None else {})
+
+
+def _check(*waypoints):
+    return invariants.check({"outcome": "completed", "waypoints": list(waypoints)}, [], [])
+
+
+def test_a_flagged_measurement_far_outside_its_radius_is_misleading():
+    # flagged low_accuracy, so not `misplaced`: but 1.2 m off with a reported 95 % radius of 24.5 cm
+    assert [invariants.kind_of(v) for v in _check(_wp(1.2, sigma_m=0.10, flags=["low_accuracy"]))] == ["misleading"]
+    # the summary's own radius95_m wins over 2.45 σ
+    assert _check(_wp(1.2, sigma_m=0.10, radius_m=0.5, flags=["low_accuracy"])) == []
+    assert [invariants.kind_of(v) for v in _check(_wp(0.4, sigma_m=1.0, radius_m=0.1, flags=["low_accuracy"]))] \
+        == ["misleading"]
+    # unflagged and 12 cm off with σ 1 cm: both misplaced and misleading; at 3 × r95 exactly: neither kind
+    assert sorted(invariants.kind_of(v) for v in _check(_wp(0.12, sigma_m=0.01))) == ["misleading", "misplaced"]
+    assert _check(_wp(0.0735, sigma_m=0.01)) == []
+
+
+def test_the_injected_truth_offset_fails_both_place_invariants(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(f"missions: [{SHORT}]\nseeds: [5]\nscenario: {{faults: {{random: {{count: [1, 1], "
+                    "kinds: [test_truth_offset]}}}\n")
+    result = run_campaign(load_campaign(path), tmp_path / "out", workers=1, progress=False)
+    assert result["violations"] == 1
+    runs = pd.read_parquet(tmp_path / "out" / "runs.parquet")
+    assert set(runs["violation_kinds"][0]) == {"misplaced", "misleading"}
+    wps = pd.read_parquet(tmp_path / "out" / "waypoints.parquet")
+    assert wps["park_error_true_m"][0] > 3 * wps["radius95_reported_m"][0]
+
+
+def test_a_run_nobody_helps_ends_early_as_stuck(tmp_path, capsys):
+    scenario = tmp_path / "hb.yaml"  # a latching fault and no pad to acknowledge it
+    scenario.write_text("faults:\n  - {at_s: 3.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
+    summary = tmp_path / "s.json"
+    code = main(["run", str(SHORT), "--scenario", str(scenario), "--no-record", "--db", str(tmp_path / "j.db"),
+                 "--stuck-s", "20", "--max-sim-s", "600", "--summary", str(summary)])
+    data = json.loads(summary.read_text())
+    assert code != 0 and data["outcome"] == "stuck"
+    assert 20 <= data["sim_time_s"] < 40, data["sim_time_s"]
+    assert "no phase change and no distance for 20 s" in data["stuck"]["cause"]
+
+
+def _spec_file(tmp_path, seeds="[0, 1]", name="c.yaml"):
+    path = tmp_path / name
+    path.write_text(f"missions: [{SHORT}]\nseeds: {seeds}\nmax_sim_s: 200\n")
+    return path
+
+
+def test_a_dir_of_another_spec_is_refused_and_force_new_sets_it_aside(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["campaign", str(_spec_file(tmp_path, "[0]")), "--out", str(out), "--quiet"]) == 0
+    other = _spec_file(tmp_path, "[0, 1]", "other.yaml")
+    assert main(["campaign", str(other), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a campaign of another spec" in err and "--force-new" in err
+    assert len(list((out / "runs").glob("*.json"))) == 1  # nothing run, nothing mixed
+    assert main(["campaign", str(other), "--out", str(out), "--quiet", "--force-new"]) == 0
+    assert "complete: 2 runs now" in capsys.readouterr().out
+    assert len(list(out.glob("replaced-*/runs/*.json"))) == 1
+    assert json.loads((out / "campaign.json").read_text())["code_version"] == code_version()
+    assert not list(out.glob("*.part"))
+
+
+def test_a_run_that_kills_its_process_is_worker_lost_and_retry_failed_runs_it_again(tmp_path, monkeypatch):
+    spec = load_campaign(_spec_file(tmp_path, "[0, 1, 2]"))
+    monkeypatch.setenv(TEST_KILL_ENV, "1")
+    result = run_campaign(spec, tmp_path / "out", workers=2, progress=False)
+    assert result["complete"] and result["violations"] == 1
+    runs = pd.read_parquet(tmp_path / "out" / "runs.parquet")
+    assert list(runs["outcome"]) == ["completed", "worker_lost", "completed"]
+    assert list(runs["violation_kinds"][1]) == ["worker_lost"]
+    again = run_campaign(spec, tmp_path / "out", workers=2, progress=False)  # a poison run stops no resume
+    assert again["ran_now"] == 0 and again["complete"]
+    monkeypatch.delenv(TEST_KILL_ENV)
+    retried = run_campaign(spec, tmp_path / "out", workers=2, progress=False, retry_failed=True)
+    assert retried["ran_now"] == 1 and retried["violations"] == 0
+    assert list(pd.read_parquet(tmp_path / "out" / "runs.parquet")["outcome"]) == ["completed"] * 3
+
+
+def test_ctrl_c_returns_within_seconds_and_keeps_what_was_stored(tmp_path):
+    spec = _spec_file(tmp_path, str(list(range(40))))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "campaign", str(spec), "--out", str(out),
+                             "--workers", "2", "--quiet"], cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                            env=os.environ | {"PYTHONPATH": str(ROOT)})
+    deadline = time.monotonic() + 90
+    while not list((out / "runs").glob("*.json")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert list((out / "runs").glob("*.json")), "no run finished in 90 s"
+    proc.send_signal(signal.SIGINT)
+    started = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - started < 10 and proc.returncode == 130, err
+    stored = list((out / "runs").glob("*.json"))
+    assert 1 <= len(stored) < 40 and all(json.loads(p.read_text())["outcome"] == "completed" for p in stored)
+
+
+class _FakeClient:
+    """Stands in for a dask Client: runs the probe as a worker would (its answers given)."""
+
+    def __init__(self, answers):
+        self.answers = answers
+
+    def wait_for_workers(self, n, timeout):
+        pass
+
+    def run(self, fn):
+        return self.answers
+
+
+def test_workers_without_the_package_or_with_other_code_are_refused():
+    assert worker_probe()() == code_version()  # the probe as a worker runs it: by value, no missionbot needed
+    import cloudpickle
+
+    assert b"missionbot.campaign.version\n" not in cloudpickle.dumps(worker_probe())[:20]
+    check_workers(_FakeClient({"tcp://127.0.0.1:1": code_version()}), code_version())
+    with pytest.raises(CampaignError, match="without missionbot.*pip install"):
+        check_workers(_FakeClient({"tcp://127.0.0.1:1": "missing: ModuleNotFoundError: No module named 'missionbot'"}),
+                      code_version())
+    with pytest.raises(CampaignError, match="another missionbot"):
+        check_workers(_FakeClient({"tcp://127.0.0.1:1": "0.1.0+000000000000"}), code_version())
