@@ -150,3 +150,53 @@ def test_workers_without_the_package_or_with_other_code_are_refused():
                       code_version())
     with pytest.raises(CampaignError, match="another missionbot"):
         check_workers(_FakeClient({"tcp://127.0.0.1:1": "0.1.0+000000000000"}), code_version())
+
+
+@pytest.mark.parametrize("text, field, line", [
+    (f"missions: [{SHORT}]\nruns: 2\nscenario:\n  slip: {{uniform: [0, 2]}}\n", "scenario.slip", 4),
+    ("missions: [{random_plots: {n: 2, margin_m: 20}}]\nruns: 2\n", "missions[0].random_plots.margin_m", 1),
+    ("missions:\n  - {random_plots: }\nruns: 2\n", "missions[0].random_plots", 2),
+    (f"missions: [{SHORT}]\nruns: 2\nmax_sim_s: -5\n", "max_sim_s", 3),
+    (f"missions: [{SHORT}]\nseeds: [1, 2, 1]\n", "seeds[2]", 2),
+    ("missions: [{random_plots: {n: 50}}]\nruns: 2\n", "missions[0].random_plots.n", 1),
+    (f"missions: [{SHORT}, {SHORT}]\nseeds: [4]\n", "seeds", 2),
+])
+def test_a_spec_that_would_fail_every_run_is_refused_with_file_line_field(tmp_path, capsys, text, field, line):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert f"{path}:{line}: {field}:" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_seeds_take_the_missions_in_turn(tmp_path):
+    from missionbot.campaign.spec import tasks
+
+    path = tmp_path / "c.yaml"
+    path.write_text(f"missions: [{SHORT}, {{random_plots: {{n: 2}}}}]\nseeds: [0, 2, 4, 6]\n")
+    assert [t.mission_index for t in tasks(load_campaign(path))] == [0, 1, 0, 1]
+
+
+def test_the_report_of_a_random_campaign_counts_outcomes_first_and_draws_its_maps(tmp_path, capsys):
+    path = tmp_path / "c.yaml"
+    path.write_text("missions: [{random_plots: {n: 1, measure_s: 5}}]\nruns: 2\nmax_sim_s: 300\n"
+                    "scenario: {gps_model: [rtk_fixed, rtk_float]}\n")
+    out = tmp_path / "out"
+    main(["campaign", str(path), "--out", str(out), "--quiet"])
+    capsys.readouterr()
+    assert main(["campaign", "report", str(out)]) == 0
+    text = capsys.readouterr().out.splitlines()
+    assert text[1].startswith("outcomes: ") and "completed" in text[1] and text[2].startswith("invariant violations")
+    assert any("true error, flagged (cm)" in line for line in text)
+    assert (out / "errors.png").stat().st_size > 5000 and (out / "field-map.png").stat().st_size > 5000
+
+
+def test_the_report_of_runs_with_no_waypoint_rows_does_not_crash(tmp_path, capsys):
+    from missionbot.campaign.tables import write_tables
+
+    write_tables(tmp_path, [{"run": 0, "seed": 0, "mission": "random_plots:2", "scenario": {}, "params": {},
+                             "outcome": "failed", "sim_time_s": None, "waypoints": [], "error": "boom",
+                             "violations": ["exception: uncaught RuntimeError: boom"]}])
+    assert main(["campaign", "report", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "outcomes: failed 1" in text and "exception 1" in text and "true error, unflagged (cm)     —" in text

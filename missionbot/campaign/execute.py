@@ -145,6 +145,7 @@ def execute(job: RunJob, keep: Path | None = None) -> dict:
                   waypoints=summary["waypoints"], error=summary.get("error"),
                   events=len(summary.get("events", [])), stuck=summary.get("stuck"))
     result["violations"] = invariants.check(summary, records, taps)
+    result["end_xy"] = next((tap.result() for tap in taps if tap.name == "end"), None)
     if keep is not None:
         (keep / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return result

@@ -134,7 +134,24 @@ class OneWheelTap:
         return self.found
 
 
-TAPS: list[Callable[[], Any]] = [OneWheelTap]
+class EndTap:
+    """Where the robot truly was when the run ended (the report's map of where runs failed)."""
+
+    name = "end"
+
+    def __init__(self):
+        self.xy: tuple[float, float] | None = None
+
+    def observe(self, now, session, executive) -> None:
+        if session.sim is not None:
+            pose = session.sim.true_pose
+            self.xy = (pose.x, pose.y)
+
+    def result(self):
+        return None if self.xy is None else [round(self.xy[0], 3), round(self.xy[1], 3)]
+
+
+TAPS: list[Callable[[], Any]] = [OneWheelTap, EndTap]
 CHECKS: list[Callable[[RunEvidence], list[str]]] = [misplaced, misleading, measured_twice, one_wheel, outcome,
                                                     exception]
 

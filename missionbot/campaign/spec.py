@@ -90,9 +90,14 @@ def load_campaign(path: str | Path) -> CampaignSpec:
             if mission_file(path, item) is None:
                 raise ConfigError(path, at, where, f"no such mission file: {item}")
         elif isinstance(item, dict) and set(item) == {"random_plots"}:
-            bind(RandomPlots, item["random_plots"] or {}, path, f"{where}.random_plots", at)
+            if not isinstance(item["random_plots"], dict):
+                raise ConfigError(path, at, f"{where}.random_plots", "{n, boundary, measure_s, min_spacing_m, "
+                                  "margin_m} (give at least one, e.g. {n: 4})")
+            _check_plots_fit(bind(RandomPlots, item["random_plots"], path, f"{where}.random_plots", at), path, at,
+                             f"{where}.random_plots")
         else:
             raise ConfigError(path, at, where, "a mission file, or {random_plots: {n, boundary, measure_s}}")
+    _check_runs(spec, data, path)
     scenario = data.get("scenario") or LocatedDict()
     for key, value in spec.scenario.items():
         at = scenario.line_of(key) if isinstance(scenario, LocatedDict) else line("scenario")
@@ -113,6 +118,45 @@ def load_campaign(path: str | Path) -> CampaignSpec:
             except (TypeError, ValueError) as exc:
                 raise ConfigError(path, at, f"params.{key}", f"{value!r}: {exc}") from None
     return dataclasses.replace(spec, source=str(path))
+
+
+SCENARIO_RANGES = {"slip": (0.0, 0.49), "compass_offset_deg": (-90.0, 90.0)}  # what the simulator accepts
+FIT_TRIALS = 5  # random_plots: every one of this many draws must place all n plots
+
+
+def _check_runs(spec: CampaignSpec, data, path) -> None:
+    line = data.line_of
+    for key in ("max_sim_s", "stuck_s"):
+        value = getattr(spec, key)
+        if value is not None and not value > 0:
+            raise ConfigError(path, line(key) if key in data else 1, key, "must be positive")
+    if spec.seeds is not None:
+        seen = set()
+        for i, seed in enumerate(spec.seeds):
+            at = data["seeds"].line_of(i) if isinstance(data["seeds"], LocatedList) else line("seeds")
+            if seed in seen:
+                raise ConfigError(path, at, f"seeds[{i}]", f"seed {seed} twice: the same run would run twice")
+            seen.add(seed)
+    runs = len(spec.seed_list)
+    if runs < len(spec.missions):
+        raise ConfigError(path, line("seeds" if spec.seeds is not None else "runs"),
+                          "seeds" if spec.seeds is not None else "runs",
+                          f"{runs} runs for {len(spec.missions)} missions: missions[{runs}] would never run "
+                          "(runs take the missions in turn)")
+
+
+def _check_plots_fit(cfg: RandomPlots, path, at, where) -> None:
+    """A random_plots mission that cannot hold its n plots is refused, not silently drawn short."""
+    import re
+
+    counts = [len(re.findall(r"^  - \{id: ", random_plots_yaml(cfg, random.Random(trial), "fit"), re.M))
+              for trial in range(FIT_TRIALS)]
+    if min(counts) == 0:
+        raise ConfigError(path, at, f"{where}.margin_m", f"no plot fits inside the boundary {cfg.margin_m:g} m "
+                          "from its edges: a smaller margin_m or a larger boundary")
+    if min(counts) < cfg.n:
+        raise ConfigError(path, at, f"{where}.n", f"only {min(counts)} of {cfg.n} plots fit (min_spacing_m "
+                          f"{cfg.min_spacing_m:g}, margin_m {cfg.margin_m:g}): fewer plots, or a larger boundary")
 
 
 def mission_file(spec_path: str | Path, name: str) -> Path | None:
@@ -153,6 +197,9 @@ def _check_choice(path, at, where, key, value) -> None:
         raise ConfigError(path, at, where, f"GPS models are {', '.join(GPS_MODELS)}")
     if key != "gps_model" and not all(isinstance(o, (int, float)) and not isinstance(o, bool) for o in options):
         raise ConfigError(path, at, where, "numbers")
+    low, high = SCENARIO_RANGES.get(key, (-math.inf, math.inf))
+    if key != "gps_model" and not all(low <= o <= high for o in options):
+        raise ConfigError(path, at, where, f"{key} must lie within {low:g}..{high:g} (the simulator refuses more)")
 
 
 def tasks(spec: CampaignSpec) -> list[RunTask]:
@@ -160,8 +207,8 @@ def tasks(spec: CampaignSpec) -> list[RunTask]:
     grid = [tuple(zip(spec.params, combo)) for combo in itertools.product(*spec.params.values())] or [()]
     out, run = [], 0
     for params in grid:
-        for seed in spec.seed_list:
-            out.append(RunTask(run, seed, seed % len(spec.missions), params))
+        for i, seed in enumerate(spec.seed_list):  # the missions in turn (seeds 0..N-1: seed mod missions)
+            out.append(RunTask(run, seed, i % len(spec.missions), params))
             run += 1
     return out
 

@@ -23,7 +23,8 @@ def run_rows(results: list[dict]) -> list[dict]:
                    heading_rmse_deg=est.get("heading_rmse_deg"), position_rmse_m=est.get("position_rmse_m"),
                    gps_rejected=est.get("gps_rejected"), error=r.get("error"),
                    violation_kinds=sorted({kind_of(v) for v in r["violations"]}),
-                   stuck_cause=(r.get("stuck") or {}).get("cause"))  # no wall time: equal tables on any engine
+                   stuck_cause=(r.get("stuck") or {}).get("cause"),
+                   end_x=(r.get("end_xy") or [None, None])[0], end_y=(r.get("end_xy") or [None, None])[1])  # no wall time: equal tables on any engine
         rows.append(row)
     return rows
 
