@@ -200,3 +200,15 @@ def test_the_report_of_runs_with_no_waypoint_rows_does_not_crash(tmp_path, capsy
     assert main(["campaign", "report", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "outcomes: failed 1" in text and "exception 1" in text and "true error, unflagged (cm)     —" in text
+
+
+def test_on_a_local_cluster_a_run_that_kills_its_worker_is_worker_lost_and_the_campaign_goes_on(tmp_path,
+                                                                                               monkeypatch):
+    pytest.importorskip("dask.distributed", reason="dask[distributed] is needed for the cluster engine")
+    monkeypatch.setenv(TEST_KILL_ENV, "1")  # the workers' processes inherit it
+    result = run_campaign(load_campaign(_spec_file(tmp_path, "[0, 1, 2]")), tmp_path / "out", workers=2,
+                          scheduler="local", progress=False)
+    assert result["complete"] and result["violations"] == 1
+    runs = pd.read_parquet(tmp_path / "out" / "runs.parquet")
+    assert list(runs["outcome"]) == ["completed", "worker_lost", "completed"]
+    assert "died" in runs["violations"][1][0]
