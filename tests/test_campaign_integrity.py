@@ -212,3 +212,37 @@ def test_on_a_local_cluster_a_run_that_kills_its_worker_is_worker_lost_and_the_c
     runs = pd.read_parquet(tmp_path / "out" / "runs.parquet")
     assert list(runs["outcome"]) == ["completed", "worker_lost", "completed"]
     assert "died" in runs["violations"][1][0]
+
+
+def readme_cluster_lines(port: int) -> tuple[str, str, str]:
+    """The README's scheduler, worker and campaign lines, on a free port instead of 8786."""
+    lines = [line.strip() for line in (ROOT / "README.md").read_text().splitlines()]
+    scheduler = next(x for x in lines if x.startswith("DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1 dask scheduler"))
+    worker = next(x for x in lines if x.startswith("dask worker tcp://127.0.0.1:8786"))
+    campaign = next(x for x in lines if x.startswith("missionbot campaign") and "--scheduler tcp://" in x)
+    return tuple(x.replace("8786", str(port)) for x in (scheduler, worker, campaign))
+
+
+def test_the_readme_cluster_lines_as_written(tmp_path):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    scheduler, worker, campaign = readme_cluster_lines(port)
+    env = os.environ | {"PYTHONPATH": str(ROOT)}
+    (tmp_path / "campaigns").symlink_to(ROOT / "campaigns")
+    procs = [subprocess.Popen(["bash", "-c", "exec env " + line], cwd=tmp_path, env=env, start_new_session=True,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for line in (scheduler, worker)]
+    try:
+        done = subprocess.run(["bash", "-c", campaign.replace("missionbot ", f"{sys.executable} -m missionbot.cli ", 1)
+                               + " --limit 2 --quiet"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                              timeout=180)
+        assert done.returncode in (0, 1) and "stopped after 2 of 6" in done.stdout, done.stderr[-2000:]
+        stored = [json.loads(p.read_text()) for p in (tmp_path / "runs" / "sweep-cluster" / "runs").glob("*.json")]
+        assert sorted(r["run"] for r in stored) == [0, 1] and all(r["code_version"] == code_version() for r in stored)
+    finally:
+        for proc in procs:
+            os.killpg(proc.pid, signal.SIGTERM)
+        for proc in procs:
+            proc.wait(timeout=30)
