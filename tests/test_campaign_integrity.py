@@ -202,18 +202,6 @@ def test_the_report_of_runs_with_no_waypoint_rows_does_not_crash(tmp_path, capsy
     assert "outcomes: failed 1" in text and "exception 1" in text and "true error, unflagged (cm)     —" in text
 
 
-def test_on_a_local_cluster_a_run_that_kills_its_worker_is_worker_lost_and_the_campaign_goes_on(tmp_path,
-                                                                                               monkeypatch):
-    pytest.importorskip("dask.distributed", reason="dask[distributed] is needed for the cluster engine")
-    monkeypatch.setenv(TEST_KILL_ENV, "1")  # the workers' processes inherit it
-    result = run_campaign(load_campaign(_spec_file(tmp_path, "[0, 1, 2]")), tmp_path / "out", workers=2,
-                          scheduler="local", progress=False)
-    assert result["complete"] and result["violations"] == 1
-    runs = pd.read_parquet(tmp_path / "out" / "runs.parquet")
-    assert list(runs["outcome"]) == ["completed", "worker_lost", "completed"]
-    assert "died" in runs["violations"][1][0]
-
-
 def readme_cluster_lines(port: int) -> tuple[str, str, str]:
     """The README's scheduler, worker and campaign lines, on a free port instead of 8786."""
     lines = [line.strip() for line in (ROOT / "README.md").read_text().splitlines()]
@@ -223,14 +211,16 @@ def readme_cluster_lines(port: int) -> tuple[str, str, str]:
     return tuple(x.replace("8786", str(port)) for x in (scheduler, worker, campaign))
 
 
-def test_the_readme_cluster_lines_as_written(tmp_path):
+def test_the_readme_cluster_lines_as_written_and_a_run_that_kills_its_worker_there(tmp_path):
+    """The scheduler and a worker as the README starts them; a run that kills its worker process
+    (twice: the nanny restarts it) is that run's `worker_lost`, and the campaign goes on."""
     import socket
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     scheduler, worker, campaign = readme_cluster_lines(port)
-    env = os.environ | {"PYTHONPATH": str(ROOT)}
+    env = os.environ | {"PYTHONPATH": str(ROOT), TEST_KILL_ENV: "1"}  # the workers' processes inherit it
     (tmp_path / "campaigns").symlink_to(ROOT / "campaigns")
     procs = [subprocess.Popen(["bash", "-c", "exec env " + line], cwd=tmp_path, env=env, start_new_session=True,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for line in (scheduler, worker)]
@@ -238,9 +228,11 @@ def test_the_readme_cluster_lines_as_written(tmp_path):
         done = subprocess.run(["bash", "-c", campaign.replace("missionbot ", f"{sys.executable} -m missionbot.cli ", 1)
                                + " --limit 2 --quiet"], cwd=tmp_path, env=env, capture_output=True, text=True,
                               timeout=180)
-        assert done.returncode in (0, 1) and "stopped after 2 of 6" in done.stdout, done.stderr[-2000:]
-        stored = [json.loads(p.read_text()) for p in (tmp_path / "runs" / "sweep-cluster" / "runs").glob("*.json")]
-        assert sorted(r["run"] for r in stored) == [0, 1] and all(r["code_version"] == code_version() for r in stored)
+        assert done.returncode == 1 and "stopped after 2 of 6" in done.stdout, done.stderr[-2000:]
+        stored = {p.name: json.loads(p.read_text()) for p in (tmp_path / "runs" / "sweep-cluster" / "runs").glob("*.json")}
+        assert sorted(stored) == ["000000.json", "000001.json"]
+        assert stored["000000.json"]["code_version"] == code_version() and not stored["000000.json"]["violations"]
+        assert stored["000001.json"]["outcome"] == "worker_lost" and "died" in stored["000001.json"]["violations"][0]
     finally:
         for proc in procs:
             os.killpg(proc.pid, signal.SIGTERM)
