@@ -11,3 +11,4 @@ scenario:
                                          drive_disable, controller_reboot, emcy, can_garbage, bus_off, imu_stop,
                                          nmea_corruption, gas_dropout]}}
 max_sim_s: 900
+stuck_s: 120  # no phase change, no distance for 2 min: ends as stuck (a fault nobody acknowledges)

@@ -66,7 +66,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                            scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
                            imu_device=opts.imu_device, gas_device=opts.gas_device,
                            plots=[(wp.id, wp.x, wp.y) for wp in mission.waypoints])
-    journal = Journal(opts.db)
+    journal = Journal(opts.db, durable=session.sim is None)  # a real robot's journal survives power loss
     progress = journal.load_progress(mission.name) if opts.resume else None
     if opts.resume and progress is None:
         journal.close()

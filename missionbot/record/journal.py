@@ -68,12 +68,12 @@ class Progress:
 
 
 class Journal:
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, durable: bool = True):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.db = sqlite3.connect(str(self.path), isolation_level=None)  # autocommit; explicit transactions
         self.db.execute("PRAGMA journal_mode=WAL")
-        self.db.execute("PRAGMA synchronous=FULL")
+        self.db.execute("PRAGMA synchronous=FULL" if durable else "PRAGMA synchronous=NORMAL")  # NORMAL: simulation
         self.db.executescript(SCHEMA)
         for table, columns in (("measurements", FLUX_COLUMNS), ("progress", PROGRESS_COLUMNS)):
             have = {row[1] for row in self.db.execute(f"PRAGMA table_info({table})")}
