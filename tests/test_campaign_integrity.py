@@ -140,10 +140,14 @@ class _FakeClient:
 
 
 def test_workers_without_the_package_or_with_other_code_are_refused():
-    assert worker_probe()() == code_version()  # the probe as a worker runs it: by value, no missionbot needed
     import cloudpickle
 
-    assert b"missionbot.campaign.version\n" not in cloudpickle.dumps(worker_probe())[:20]
+    assert worker_probe()() == code_version()
+    # the probe travels by value: a worker without missionbot unpickles and runs it, and says so
+    lacking = subprocess.run([sys.executable, "-c", "import sys, pickle; sys.modules['missionbot'] = None; "
+                              "print(pickle.loads(sys.stdin.buffer.read())())"], input=cloudpickle.dumps(worker_probe()),
+                             capture_output=True, timeout=60, cwd="/")
+    assert lacking.stdout.decode().startswith("missing: "), lacking.stderr
     check_workers(_FakeClient({"tcp://127.0.0.1:1": code_version()}), code_version())
     with pytest.raises(CampaignError, match="without missionbot.*pip install"):
         check_workers(_FakeClient({"tcp://127.0.0.1:1": "missing: ModuleNotFoundError: No module named 'missionbot'"}),
@@ -160,6 +164,7 @@ def test_workers_without_the_package_or_with_other_code_are_refused():
     (f"missions: [{SHORT}]\nseeds: [1, 2, 1]\n", "seeds[2]", 2),
     ("missions: [{random_plots: {n: 50}}]\nruns: 2\n", "missions[0].random_plots.n", 1),
     (f"missions: [{SHORT}, {SHORT}]\nseeds: [4]\n", "seeds", 2),
+    ("missions: [{random_plots: {n: 2, measure_s: 100}}]\nruns: 2\nstuck_s: 60\n", "stuck_s", 3),
 ])
 def test_a_spec_that_would_fail_every_run_is_refused_with_file_line_field(tmp_path, capsys, text, field, line):
     path = tmp_path / "bad.yaml"
@@ -238,3 +243,18 @@ def test_the_readme_cluster_lines_as_written_and_a_run_that_kills_its_worker_the
             os.killpg(proc.pid, signal.SIGTERM)
         for proc in procs:
             proc.wait(timeout=30)
+
+
+def test_an_outcome_only_violation_keeps_its_files_and_a_line_that_replays_it(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text(f"missions: [{SHORT}]\nseeds: [3]\nmax_sim_s: 4\n")  # too short to finish: outcome aborted
+    assert run_campaign(load_campaign(path), tmp_path / "out", workers=1, progress=False)["violations"] == 1
+    folder = tmp_path / "out" / "violations" / "run-0"
+    assert (folder / "mission.yaml").exists() and not (folder / "run.rrd").exists()  # not played again here
+    line, violation = (folder / "replay.txt").read_text().splitlines()[:2]
+    assert violation.startswith("outcome: aborted")
+    replayed = subprocess.run([sys.executable, "-m", "missionbot.cli", *line.split()[1:], "--no-record",
+                               "--summary", str(tmp_path / "r.json")], capture_output=True, text=True, timeout=120,
+                              cwd=ROOT)
+    original = json.loads((tmp_path / "out" / "runs" / "000000.json").read_text())
+    assert json.loads((tmp_path / "r.json").read_text())["sim_time_s"] == original["sim_time_s"], replayed.stderr

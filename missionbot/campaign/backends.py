@@ -118,7 +118,7 @@ def dask_results(jobs: Iterable[RunJob], scheduler: str, workers: int | None, ca
                 return False
             future = client.submit(run_job, job, key=f"missionbot-{campaign_key}-run-{job.run}", pure=False,
                                    retries=0)
-            flight[future.key] = job
+            flight[future.key] = (job, future)
             queue.add(future)
             return True
 
@@ -126,7 +126,7 @@ def dask_results(jobs: Iterable[RunJob], scheduler: str, workers: int | None, ca
             if not submit():
                 break
         for future in queue:
-            job = flight.pop(future.key)
+            job, _ = flight.pop(future.key)
             try:
                 result = future.result()
             except KilledWorker as exc:
@@ -140,18 +140,12 @@ def dask_results(jobs: Iterable[RunJob], scheduler: str, workers: int | None, ca
             yield result
             submit()
     except (KeyboardInterrupt, GeneratorExit):
-        client.cancel(list(_futures(client, flight)), force=True)
+        client.cancel([future for _, future in flight.values()], force=True)
         raise
     finally:
         client.close(timeout=5)
         if cluster is not None:
             cluster.close(timeout=5)
-
-
-def _futures(client, flight: dict):
-    from dask.distributed import Future
-
-    return [Future(key, client) for key in flight]
 
 
 def check_workers(client, code_version: str) -> None:

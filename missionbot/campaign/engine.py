@@ -2,8 +2,8 @@
 (``tcp://HOST:PORT``, or ``local`` for a LocalCluster on 127.0.0.1). Each run's result is written
 to DIR/runs/<run>.json as it comes in, so a campaign stopped half-way continues where it stopped;
 DIR/campaign.json holds the spec's hash and the code version, so a resume never mixes the results
-of another spec or other code; a violation's run is played again in DIR/violations/run-<n>/ with
-its files and a recording."""
+of another spec or other code; a violation's files and its replay line are kept in
+DIR/violations/run-<n>/ (with a recording when an invariant, not just the outcome, failed)."""
 from __future__ import annotations
 
 import concurrent.futures
@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Callable
 
 from . import invariants
-from .execute import RunJob, execute, job_for
+from .execute import RunJob, execute, job_for, write_files
 from .spec import CampaignSpec, RunTask, tasks
 from .tables import write_tables
 from .version import CampaignError, code_version, spec_hash
@@ -76,15 +76,18 @@ def claim(spec: CampaignSpec, out: Path, force_new: bool = False) -> dict:
     other code is refused (or, with ``force_new``, its results moved aside and a new campaign begun)."""
     marker = out / "campaign.json"
     mine = {"spec_hash": spec_hash(spec), "code_version": code_version(), "spec": spec.source}
-    if marker.exists() and (out / "runs").exists():
-        theirs = json.loads(marker.read_text())
+    if not marker.exists() and list((out / "runs").glob("*.json")) and not force_new:
+        raise CampaignError(f"{out} holds runs of a campaign of an older missionbot (no campaign.json): they may "
+                            "be of another spec. Use another --out, or --force-new to set them aside")
+    if (marker.exists() or force_new) and (out / "runs").exists():
+        theirs = json.loads(marker.read_text()) if marker.exists() else {}
         differs = [k for k in ("spec_hash", "code_version") if theirs.get(k) != mine[k]]
         if differs and not force_new:
             what = " and ".join({"spec_hash": "another spec", "code_version": "other code"}[k] for k in differs)
             raise CampaignError(
                 f"{out} holds a campaign of {what} ({', '.join(f'{k} {theirs.get(k)} here, {mine[k]} now' for k in differs)}): "
                 "its results would be mixed with these. Use another --out, or --force-new to set them aside")
-        if differs:
+        if differs or force_new:
             aside = out / f"replaced-{theirs.get('spec_hash')}-{int(time.time())}"
             aside.mkdir()
             for name in ("runs", "violations", "runs.parquet", "waypoints.parquet", "violations.json", "campaign.json"):
@@ -132,9 +135,13 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None, sche
     wall = time.monotonic() - wall
     kept = [r for r in done.values() if r["violations"] and not (out / "violations" / f"run-{r['run']}").exists()
             and not any(invariants.kind_of(v) == "worker_lost" for v in r["violations"])]
-    if kept:  # played again here, in parallel, with their files and a recording
+    replayed = [r for r in kept if _recorded(r)]
+    for result in kept:
+        if not _recorded(result):
+            _keep_violation(spec, out, result)
+    if replayed:  # played again here, in parallel, with their files and a recording
         with concurrent.futures.ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            list(pool.map(_keep_violation, [spec] * len(kept), [out] * len(kept), kept))
+            list(pool.map(_keep_violation, [spec] * len(replayed), [out] * len(replayed), replayed))
     all_runs = {t.run for t in tasks(spec)}
     complete = all_runs <= set(done)
     if complete:
@@ -151,13 +158,26 @@ def _engine(jobs, workers: int | None, scheduler: str | None, mark: dict):
     return dask_results(jobs, scheduler, workers, mark["spec_hash"], mark["code_version"])
 
 
+RECORDED_KINDS = {"misplaced", "misleading", "measured_twice", "one_wheel", "boundary", "keep_out", "plot_trampled",
+                  "exception"}  # a run with one of these is played again with a recording; others keep their files
+
+
+def _recorded(result: dict) -> bool:
+    return bool(RECORDED_KINDS & {invariants.kind_of(v) for v in result["violations"]})
+
+
 def _keep_violation(spec: CampaignSpec, out: Path, result: dict) -> None:
-    """The run again, its files and a recording kept: `missionbot run` on them replays it exactly."""
+    """The run's files and the `missionbot run` line that replays it exactly; for a broken invariant
+    (not just an outcome) the run is played again here with a recording."""
     task = RunTask(result["run"], result["seed"], _mission_index(spec, result), tuple(result["params"].items()))
     folder = out / "violations" / f"run-{task.run}"
     logging.getLogger("missionbot").setLevel(logging.ERROR)
     job: RunJob = job_for(spec, task)
-    replay = execute(job, keep=folder)
+    if _recorded(result):
+        replay = execute(job, keep=folder)
+    else:  # an outcome only (aborted, stuck): the line replays it, with a recording when asked (--record F)
+        write_files(job.files, folder)
+        replay = result
     robot = _robot_file(spec, task, folder)
     command = (f"missionbot run {folder / 'mission.yaml'} --scenario {folder / 'scenario.yaml'} "
                f"--seed {task.seed} --max-sim-s {job.max_sim_s:g}" + (f" --robot {robot}" if robot else "")

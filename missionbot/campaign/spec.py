@@ -137,12 +137,33 @@ def _check_runs(spec: CampaignSpec, data, path) -> None:
             if seed in seen:
                 raise ConfigError(path, at, f"seeds[{i}]", f"seed {seed} twice: the same run would run twice")
             seen.add(seed)
+    longest = _longest_task_s(spec, path)
+    if spec.stuck_s is not None and spec.stuck_s < longest + STUCK_MARGIN_S:
+        raise ConfigError(path, line("stuck_s") if "stuck_s" in data else 1, "stuck_s",
+                          f"{spec.stuck_s:g} s would call a robot stuck during its longest task ({longest:g} s): "
+                          f"give at least {longest + STUCK_MARGIN_S:g}, or null for no limit")
     runs = len(spec.seed_list)
     if runs < len(spec.missions):
         raise ConfigError(path, line("seeds" if spec.seeds is not None else "runs"),
                           "seeds" if spec.seeds is not None else "runs",
                           f"{runs} runs for {len(spec.missions)} missions: missions[{runs}] would never run "
                           "(runs take the missions in turn)")
+
+
+STUCK_MARGIN_S = 30.0  # stuck_s must exceed the longest measurement or wait by this much
+
+
+def _longest_task_s(spec: CampaignSpec, path) -> float:
+    from ..mission import load_mission
+
+    longest = 0.0
+    for item in spec.missions:
+        if isinstance(item, str):
+            mission = load_mission(mission_file(path, item))
+            longest = max([longest] + [t.duration_s for wp in mission.waypoints for t in wp.tasks])
+        else:
+            longest = max(longest, RandomPlots(**item["random_plots"]).measure_s)
+    return longest
 
 
 def _check_plots_fit(cfg: RandomPlots, path, at, where) -> None:
