@@ -33,7 +33,7 @@ class StuckWatcher:
             return False
         if now - self.since_s >= self.after_s:
             where = "" if position is None else f" at ({position[0]:.1f}, {position[1]:.1f})"
-            self.cause = (f"stuck: no phase change and no distance for {now - self.since_s:.0f} s "
+            self.cause = (f"no phase change and no distance for {now - self.since_s:.0f} s "
                           f"(since t={self.since_s:.0f} s) in {' / '.join(str(m) for m in marker)}{where}")
             logger.warning("%s", self.cause)
             return True

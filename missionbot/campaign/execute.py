@@ -19,9 +19,6 @@ from .spec import CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenari
 
 logger = logging.getLogger(__name__)
 
-MISPLACED_M = invariants.MISPLACED_M  # kept for callers of the old names
-PLACE_FLAGS = invariants.PLACE_FLAGS
-
 
 @dataclass(frozen=True)
 class RunFiles:
@@ -157,8 +154,3 @@ def _records(db: Path) -> list[tuple]:
     with sqlite3.connect(db) as conn:
         return conn.execute("SELECT waypoint_id, status FROM measurements ORDER BY id").fetchall()
 
-
-def violations(summary: dict, records: list[tuple], one_wheel: list[str]) -> list[str]:
-    """The invariants of a finished run (``one_wheel``: what the one-wheel tap found)."""
-    evidence = invariants.RunEvidence(summary, records, {"one_wheel": one_wheel})
-    return [v for check in invariants.CHECKS for v in check(evidence)]
