@@ -104,7 +104,7 @@ def engines(runs: int, workers: int) -> None:
 
 def _readme_lines(port: int) -> tuple[str, str]:
     lines = [line.strip() for line in (ROOT / "README.md").read_text().splitlines()]
-    scheduler = next(x for x in lines if x.startswith("DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1 dask scheduler"))
+    scheduler = next(x for x in lines if x.startswith("DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=2 dask scheduler"))
     worker = next(x for x in lines if x.startswith("dask worker tcp://127.0.0.1:8786"))
     return scheduler.replace("8786", str(port)), worker.replace("8786", str(port))
 
@@ -151,7 +151,7 @@ def remote(runs: int) -> None:
                   f"runs/min); the pool on 2 workers {pool_wall:.1f} s")
             print(f"  complete: {result['complete']}; results stored {len(stored)} for {runs} runs, "
                   f"each once: {sorted(stored) == list(range(runs))}; runs table equal to the pool's: {a.equals(b)}; "
-                  f"worker_lost: {sum('worker_lost' in (k or []) for k in a['violation_kinds'])}")
+                  f"worker_lost: {sum('worker_lost' in list(k) for k in a['violation_kinds'])}")
     finally:
         for proc in procs:
             if proc.poll() is None:

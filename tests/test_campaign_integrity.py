@@ -210,7 +210,7 @@ def test_the_report_of_runs_with_no_waypoint_rows_does_not_crash(tmp_path, capsy
 def readme_cluster_lines(port: int) -> tuple[str, str, str]:
     """The README's scheduler, worker and campaign lines, on a free port instead of 8786."""
     lines = [line.strip() for line in (ROOT / "README.md").read_text().splitlines()]
-    scheduler = next(x for x in lines if x.startswith("DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1 dask scheduler"))
+    scheduler = next(x for x in lines if x.startswith("DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=2 dask scheduler"))
     worker = next(x for x in lines if x.startswith("dask worker tcp://127.0.0.1:8786"))
     campaign = next(x for x in lines if x.startswith("missionbot campaign") and "--scheduler tcp://" in x)
     return tuple(x.replace("8786", str(port)) for x in (scheduler, worker, campaign))
@@ -218,7 +218,7 @@ def readme_cluster_lines(port: int) -> tuple[str, str, str]:
 
 def test_the_readme_cluster_lines_as_written_and_a_run_that_kills_its_worker_there(tmp_path):
     """The scheduler and a worker as the README starts them; a run that kills its worker process
-    (twice: the nanny restarts it) is that run's `worker_lost`, and the campaign goes on."""
+    (three times: the nanny restarts it) is that run's `worker_lost`, and the campaign goes on."""
     import socket
 
     with socket.socket() as s:

@@ -98,7 +98,7 @@ def dask_results(jobs: Iterable[RunJob], scheduler: str, workers: int | None, ca
     from distributed.scheduler import KilledWorker
 
     cluster = None
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": 2}):  # as the README's scheduler
         if scheduler == "local":  # a try-out cluster on this machine, listening on loopback only
             cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None)
