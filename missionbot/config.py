@@ -239,6 +239,23 @@ class PadConfig:
 
 
 @dataclass(frozen=True)
+class LocalisationConfig:
+    """What a hold on localisation may cost: an inconsistency (a GPS step odometry does not show)
+    is held at most ``inconsistent_hold_s``, then ``then`` decides; any other hold calls the
+    operator (the pad rumbles) after ``call_operator_after_s``."""
+
+    inconsistent_hold_s: float = 60.0
+    then: Literal["accept_gps", "abort", "wait"] = "accept_gps"
+    call_operator_after_s: float = 120.0
+
+    def validate(self):
+        for key in ("inconsistent_hold_s", "call_operator_after_s"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     name: str
     geometry: Geometry
@@ -251,6 +268,7 @@ class RobotConfig:
     pad: PadConfig = field(default_factory=PadConfig)
     gas: GasConfig = field(default_factory=GasConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
+    localisation: LocalisationConfig = field(default_factory=LocalisationConfig)
     source: Optional[str] = None  # set by load_robot, not read from the file
 
     @property

@@ -112,7 +112,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             runner.on_gas(gas.poll(now))
         inputs = ExecutiveInputs(ekf.pose if ekf.initialised else None, localiser.healthy, drive.healthy,
                                  list(drive.new_faults), gas is None or gas.healthy(now), localiser.consistent,
-                                 ekf.health.position_sigma if ekf.initialised else None)
+                                 ekf.health.position_sigma if ekf.initialised else None,
+                                 ekf.gps_integrity.step_onset)
         drive.new_faults.clear()
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
@@ -135,6 +136,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
             "drive_notes": list(drive.notes),
+            "holds": [h.as_json() for h in executive.holds],
             "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
                         "imu": dict(localiser.imu.counts) if localiser.imu else None,

@@ -68,3 +68,7 @@ navigation:                  # Park & Kuipers gains and precision parking
   park_speed_mps: 0.25
   settle_s: 1.0
   staging_m: 1.0
+localisation:                # bounded holds: no run waits forever on a GPS step
+  inconsistent_hold_s: 60    # a GPS step odometry does not show is held at most this long...
+  then: accept_gps           # ...then: accept_gps (plots since the step flagged) | abort | wait (for Y)
+  call_operator_after_s: 120 # any other hold (GPS lost, analyzer silent): the pad rumbles after this long

@@ -39,6 +39,26 @@ class EvdevSource:
         except BlockingIOError:
             return []
 
+    def rumble(self, strength: float, duration_s: float) -> bool:
+        """Force feedback (EV_FF, FF_RUMBLE) where the device has it: uploaded, then played once."""
+        from evdev import ecodes, ff  # noqa: PLC0415
+
+        if ecodes.EV_FF not in self.device.capabilities():
+            return False
+        magnitude = int(max(0.0, min(1.0, strength)) * 0xFFFF)
+        effect = ff.Effect(ecodes.FF_RUMBLE, -1, 0, ff.Trigger(0, 0), ff.Replay(int(duration_s * 1000), 0),
+                           ff.EffectType(ff_rumble_effect=ff.Rumble(strong_magnitude=magnitude,
+                                                                     weak_magnitude=magnitude)))
+        try:
+            if getattr(self, "_effect_id", None) is not None:
+                self.device.erase_effect(self._effect_id)
+            self._effect_id = self.device.upload_effect(effect)
+            self.device.write(ecodes.EV_FF, self._effect_id, 1)
+        except OSError as exc:
+            logger.warning("pad rumble failed: %s", exc)
+            return False
+        return True
+
 
 class Gamepad:
     def __init__(self, cfg: PadConfig, source=None):
@@ -48,6 +68,7 @@ class Gamepad:
         self._button_names = {code: name for name, code in cfg.buttons.items()}
         self._axis_names = {code: name for name, code in cfg.axes.items()}
         self.errors = 0
+        self.rumbles = 0  # how often the operator was called
 
     @classmethod
     def open(cls, cfg: PadConfig, device: str | None = None) -> "Gamepad":
@@ -90,6 +111,14 @@ class Gamepad:
                 # evdev's Y axes grow downwards; here up is positive
                 state.axes[name] = -scaled if name.endswith("_y") else scaled
         return state
+
+    def rumble(self, strength: float = 1.0, duration_s: float = 1.0) -> bool:
+        """Call the operator: the pad shakes where the device supports it (False where not)."""
+        rumble = getattr(self.source, "rumble", None)
+        if rumble is None or not self.state.connected:
+            return False
+        self.rumbles += 1
+        return bool(rumble(strength, duration_s))
 
     def axis(self, name: str) -> float:
         value = self.state.axes.get(name, 0.0)

@@ -390,13 +390,14 @@ class PoseEstimator:
         self.gps_integrity.shifted(t, np.asarray(shift), why)
         logger.info("GPS shift of %.2f m accepted (%s)", float(np.hypot(*shift)), why)
 
-    def accept_gps_solution(self, t: float) -> bool:
-        """The operator's decision: the GPS is right and dead reckoning is not (a moved base
-        station, a re-surveyed field). False when there is no step to accept."""
+    def accept_gps_solution(self, t: float, by_operator: bool = True) -> bool:
+        """The operator's decision (or the hold's deadline): the GPS is right and dead reckoning
+        is not (a moved base station, a re-surveyed field). False when there is no step to accept."""
         shift = self.gps_integrity.pending_shift
         if shift is None:
             return False
-        self._apply_shift(t, shift, 0.05, "accepted by the operator")
+        self._apply_shift(t, shift, 0.05, "accepted by the operator" if by_operator else
+                          "accepted at the hold's deadline")
         return True
 
     def update_course(self, velocity: GpsVelocity) -> None:

@@ -60,6 +60,7 @@ class GpsIntegrity:
         self.episode: _Episode | None = None
         self.inconsistent_since: float | None = None
         self.pending_shift: np.ndarray | None = None  # what accepting the GPS solution would move
+        self.step_onset: float | None = None  # the first rejected fix of the step now pending
 
     @property
     def consistent(self) -> bool:
@@ -82,6 +83,7 @@ class GpsIntegrity:
         self.pending_shift = shift
         if self.inconsistent_since is None:
             self.inconsistent_since = t
+            self.step_onset = self.episode.start if self.episode is not None else t
             self.events.append(Event(t, "gps_inconsistent", f"GPS stepped {float(np.hypot(*shift)):.2f} m with no "
                                      f"fix-quality change and odometry shows no such motion: kept to dead reckoning"))
             logger.warning(self.events[-1].text)
@@ -96,12 +98,12 @@ class GpsIntegrity:
         if self.inconsistent_since is not None:
             self.events.append(Event(t, "gps_consistent", f"GPS and dead reckoning agree again after "
                                      f"{t - self.inconsistent_since:.1f} s"))
-            self.inconsistent_since, self.pending_shift = None, None
+            self.inconsistent_since, self.pending_shift, self.step_onset = None, None, None
 
     def shifted(self, t: float, shift: np.ndarray, why: str) -> None:
         """The estimate was moved onto the GPS (a quality change, or the operator's decision)."""
         self.events.append(Event(t, "shift_accepted", f"GPS shift of {float(np.hypot(*shift)):.2f} m accepted ({why})"))
-        self.episode, self.inconsistent_since, self.pending_shift = None, None, None
+        self.episode, self.inconsistent_since, self.pending_shift, self.step_onset = None, None, None, None
 
 
 class HeadingIntegrity:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from ..messages import DriveCommand, Fault, FaultKind, Pose
 from . import mission as m
 from . import modes
+from .holds import AtDeadline, Hold, HoldKind, Resolution
 from .mission_runner import GAS_SILENT, MissionRunner, Transition
 
 logger = logging.getLogger(__name__)
@@ -18,6 +19,9 @@ LOCALISATION_GOOD_FOR_S = 1.0  # a hold ends when localisation has been good thi
 ACK_WINDOW_S = 1.5  # an acknowledge waits this long for the controllers to clear their faults
 HEALTHY_FOR_S = 0.3  # ...and the drive must then have been healthy this long
 INCONSISTENT = "localisation inconsistent (a GPS step odometry does not show; Y accepts the GPS)"
+UNHEALTHY = "localisation unhealthy"
+RUMBLE_EVERY_S = 10.0  # a hold that needs the operator shakes the pad this often
+DEADLINE_MIN_S = 5.0  # a hold that turned inconsistent late still has this long before its deadline
 # recorded, not latched: the link recovers by itself; a bad frame is dropped; a bring-up note
 WARNINGS = {FaultKind.CAN_ERROR, FaultKind.MALFORMED_FRAME, FaultKind.BRINGUP}
 
@@ -31,6 +35,7 @@ class ExecutiveInputs:
     gas_ok: bool = True  # the analyzer gave a healthy record lately (or none is configured)
     consistent: bool = True  # GPS and dead reckoning agree
     position_sigma: float | None = None  # the estimator's 1σ, m
+    inconsistent_since: float | None = None  # when the GPS step began (its first rejected fix)
 
 
 class Executive:
@@ -41,7 +46,10 @@ class Executive:
         self.auto_start = auto_start
         self.faults: list[Fault] = []
         self.transitions: list[Transition] = runner.transitions  # one log for both machines
-        self.hold_reason: str | None = None
+        self.hold: Hold | None = None  # the open hold (the console shows it)
+        self.holds: list[Hold] = []  # every hold of the run, open or resolved
+        self.localisation = runner.robot.localisation
+        self._rumbled_at: float | None = None
         self._held_at = 0.0
         self._good_since: float | None = None
         self._ack_until: float | None = None
@@ -60,8 +68,18 @@ class Executive:
             return True
         return False
 
+    @property
+    def hold_reason(self) -> str | None:
+        return self.hold.reason if self.hold is not None else None
+
+    def _end_hold(self, now: float, resolution: Resolution) -> None:
+        if self.hold is not None:
+            self.hold.resolve(now, resolution)
+            self.hold = None
+            self._rumbled_at = None
+
     def _pause(self, now: float, reason: str) -> None:
-        self.hold_reason = None  # the operator decides now, not the localisation
+        self._end_hold(now, Resolution.OPERATOR)  # the operator decides now, not the localisation
         if self.runner.state in m.ACTIVE or self.runner.state == m.RESUMING:
             self.runner.pause(now, reason)
 
@@ -102,10 +120,12 @@ class Executive:
             self._pause(now, "e-stop")
         if "start" in pressed:
             self.request_acknowledge(now)
-        if "y" in pressed and self.hold_reason == INCONSISTENT and self.accept_gps_hook is not None:
+        if "y" in pressed and not inputs.consistent and self.accept_gps_hook is not None:
+            # Y accepts the GPS in any hold (or pause) where localisation is inconsistent
             if self.accept_gps_hook(now):
                 self._event(now, "operator_accepted_gps", "Y: the operator accepted the GPS solution")
                 self.runner.operator_shift = True
+                self._gps_accepted(now, inputs, Resolution.GPS_ACCEPTED_BY_OPERATOR)
         if self._ack_until is not None:
             if now > self._ack_until:
                 self._ack_until = None  # the cause was still there: the fault stays latched
@@ -135,10 +155,85 @@ class Executive:
     def _event(self, now: float, kind: str, text: str) -> None:
         self.events.append({"t_s": round(now, 3), "kind": kind, "text": text})
 
+    def _gps_accepted(self, now: float, inputs: ExecutiveInputs, how: Resolution) -> None:
+        """The estimate was moved onto the GPS: every plot measured since the step says so, and
+        an open hold on the inconsistency ends (as soon as localisation is good) with ``how``."""
+        since = inputs.inconsistent_since if inputs.inconsistent_since is not None else now
+        flagged = self.runner.flag_measured_since(since, "gps_shift_accepted")
+        self._event(now, "gps_shift_accepted", f"GPS solution accepted ({how.value}); plots measured since "
+                    f"t = {since:.1f} s flagged gps_shift_accepted: {', '.join(flagged) or 'none'}")
+        if self.hold is not None:
+            self.hold.accepted = how
+            self.hold.needs_operator = False
+
+    def _hold_kind(self, inputs: ExecutiveInputs) -> HoldKind | None:
+        if not inputs.consistent:
+            return HoldKind.INCONSISTENT
+        if not inputs.localisation_ok:
+            return HoldKind.UNHEALTHY
+        if not inputs.gas_ok:
+            return HoldKind.GAS_SILENT
+        return None
+
+    def _retarget(self, now: float, hold: Hold, kind: HoldKind) -> None:
+        """The hold's cause changed (GPS lost, then a step): its reason and deadline follow."""
+        cfg = self.localisation
+        hold.kind = kind
+        if kind is HoldKind.INCONSISTENT:
+            hold.reason = INCONSISTENT
+            hold.deadline_t = max(hold.start_t + cfg.inconsistent_hold_s, now + DEADLINE_MIN_S) \
+                if now - hold.start_t > cfg.inconsistent_hold_s else hold.start_t + cfg.inconsistent_hold_s
+            hold.at_deadline = AtDeadline(cfg.then)
+        else:
+            hold.reason = UNHEALTHY if kind is HoldKind.UNHEALTHY else GAS_SILENT
+            hold.deadline_t = hold.start_t + cfg.call_operator_after_s
+            hold.at_deadline = AtDeadline.WAIT
+        hold.deadline_passed = hold.needs_operator = False
+        self._event(now, "hold_reason", f"{hold.reason} (deadline in {hold.remaining_s(now):.0f} s, then "
+                    f"{hold.at_deadline.value})")
+
+    def _tick_hold(self, now: float, inputs: ExecutiveInputs) -> None:
+        """A hold's deadline: accept the GPS, abort, or call the operator (the pad rumbles)."""
+        hold = self.hold
+        kind = self._hold_kind(inputs)
+        if kind is not None and kind is not hold.kind and hold.accepted is None:
+            self._retarget(now, hold, kind)
+        if not hold.deadline_passed and now >= hold.deadline_t:
+            hold.deadline_passed = True
+            if hold.kind is HoldKind.INCONSISTENT and hold.at_deadline is AtDeadline.ACCEPT_GPS:
+                if self.accept_gps_hook is not None and self.accept_gps_hook(now, by_operator=False):
+                    self._event(now, "hold_deadline", f"{hold.reason}: {now - hold.start_t:.0f} s, the GPS "
+                                "solution is accepted (localisation.then: accept_gps)")
+                    self._gps_accepted(now, inputs, Resolution.GPS_ACCEPTED_AT_DEADLINE)
+                else:
+                    hold.needs_operator = True
+            elif hold.kind is HoldKind.INCONSISTENT and hold.at_deadline is AtDeadline.ABORT:
+                self._event(now, "hold_deadline", f"{hold.reason}: {now - hold.start_t:.0f} s, the mission "
+                            "is aborted (localisation.then: abort)")
+                self._end_hold(now, Resolution.ABORTED)
+                self.runner.abort(now, "localisation inconsistent past its deadline")
+                return
+            else:
+                hold.needs_operator = True
+                self._event(now, "hold_deadline", f"{hold.reason}: {now - hold.start_t:.0f} s, the operator "
+                            "is called" + (" (Y accepts the GPS)" if hold.kind is HoldKind.INCONSISTENT else ""))
+        if hold.needs_operator and (self._rumbled_at is None or now - self._rumbled_at >= RUMBLE_EVERY_S):
+            self._rumbled_at = now
+            if self.pad is not None:
+                self.pad.rumble(1.0, 1.0)
+
     def _hold(self, now: float, reason: str) -> tuple[DriveCommand, bool]:
         """Pause the mission until ``reason`` is gone (it resumes by itself, or by the operator)."""
-        self.hold_reason, self._good_since, self._held_at = reason, None, now
-        self._event(now, "hold", reason)
+        self._good_since, self._held_at = None, now
+        kind = {INCONSISTENT: HoldKind.INCONSISTENT, GAS_SILENT: HoldKind.GAS_SILENT}.get(reason, HoldKind.UNHEALTHY)
+        cfg = self.localisation
+        if kind is HoldKind.INCONSISTENT:
+            self.hold = Hold(kind, reason, now, now + cfg.inconsistent_hold_s, AtDeadline(cfg.then))
+        else:
+            self.hold = Hold(kind, reason, now, now + cfg.call_operator_after_s, AtDeadline.WAIT)
+        self.holds.append(self.hold)
+        self._event(now, "hold", f"{reason} (deadline in {self.hold.remaining_s(now):.0f} s, then "
+                    f"{self.hold.at_deadline.value})")
         self.runner.pause(now, reason)
         return DriveCommand.stop(), True
 
@@ -157,13 +252,16 @@ class Executive:
             return DriveCommand.stop(), False
         runner.localisation_consistent, runner.position_sigma = inputs.consistent, inputs.position_sigma
         if runner.state == m.PAUSED:
-            if self.hold_reason is None:
+            if self.hold is None:
                 return DriveCommand.stop(), False  # paused for the operator
+            self._tick_hold(now, inputs)
+            if self.hold is None or runner.finished:
+                return DriveCommand.stop(), False
             if inputs.localisation_ok and inputs.gas_ok and inputs.consistent:  # a hold ends by itself
                 self._good_since = now if self._good_since is None else self._good_since
                 if now - self._good_since >= LOCALISATION_GOOD_FOR_S:
                     self._event(now, "hold_end", f"{self.hold_reason}: over after {now - self._held_at:.1f} s")
-                    self.hold_reason = None
+                    self._end_hold(now, self.hold.accepted or Resolution.CLEARED)
                     runner.start(now, inputs.pose)
             else:
                 self._good_since = None

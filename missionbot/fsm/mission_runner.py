@@ -76,6 +76,7 @@ class MissionRunner:
         self.position_sigma: float | None = None
         self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
+        self.measured_spans: list[tuple[int, int, float, float | None]] = []  # (waypoint, record, start, end)
         self.now = 0.0
         if progress is not None:
             self._restore(progress)
@@ -137,6 +138,25 @@ class MissionRunner:
         self.machine.fire(trigger)
         logger.info("mission: %s (%s)", self.state, cause)
 
+    def flag_measured_since(self, since: float, flag: str) -> list[str]:
+        """Every measurement of this run under way at or after ``since`` gets ``flag`` (record and
+        summary); the one under way now keeps it too. Returns the waypoints flagged."""
+        flagged = []
+        for index, record, _start, end in self.measured_spans:
+            if end is None or end >= since:
+                if end is None and record == self.measurement_id:
+                    self.measure_flags.add(flag)
+                else:
+                    self.journal.add_flags(record, (flag,))
+                result = self.results[index]
+                result.flags = sorted(set(result.flags) | {flag})
+                flagged.append(result.id)
+        return sorted(set(flagged))
+
+    def _close_span(self, now: float) -> None:
+        self.measured_spans = [(i, r, start, now if r == self.measurement_id and end is None else end)
+                               for i, r, start, end in self.measured_spans]
+
     # -- lifecycle -----------------------------------------------------------------------------
     def start(self, now: float, pose: Pose) -> None:
         self.now = now
@@ -164,6 +184,7 @@ class MissionRunner:
                 self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
                 self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags))
             self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
+            self._close_span(now)
             self.measurement_id = None
         self.pause_reason = reason
         self._fire("pause", m.PAUSED, reason)
@@ -263,6 +284,7 @@ class MissionRunner:
         with self.journal.transaction():
             self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
             self.journal.set_flux(self.measurement_id, fields)
+            self._close_span(now)
             self.measurement_id = None
             self.measure_done_s = 0.0
             wp_result.measured = True
@@ -340,6 +362,7 @@ class MissionRunner:
                 self.run_id, self.mission.name, self.waypoint.id, now, task.duration_s,
                 (p.x, p.y, yaw_to_compass_deg(p.yaw)), (result.park_error_est_m, result.park_error_est_deg),
                 self.closure_t, self.robot.gas.gas if self.gas_present else None)
+            self.measured_spans.append((self.index, self.measurement_id, now, None))
         else:
             self.behaviour = Measurement(task.duration_s)
             self.behaviour.start(now)

@@ -137,6 +137,13 @@ class Journal:
                         "flags = ?, true_flux = ? WHERE id = ?",
                         (f.flux, f.flux_se, f.method, f.n, f.r, ",".join(f.flags), f.true_flux, measurement_id))
 
+    def add_flags(self, measurement_id: int, flags) -> None:
+        """Flags learnt after a measurement closed (a GPS shift accepted later)."""
+        row = self.db.execute("SELECT flags FROM measurements WHERE id = ?", (measurement_id,)).fetchone()
+        have = [f for f in ((row[0] if row else None) or "").split(",") if f]
+        merged = have + [f for f in flags if f not in have]
+        self.db.execute("UPDATE measurements SET flags = ? WHERE id = ?", (",".join(merged), measurement_id))
+
     def open_measurement_of(self, mission: str, waypoint_id: str) -> tuple[int, float] | None:
         """(id, measured_s) of a measurement left 'started' (by a crash)."""
         row = self.db.execute("SELECT id, measured_s FROM measurements WHERE mission = ? AND waypoint_id = ? "

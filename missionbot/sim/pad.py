@@ -78,6 +78,12 @@ class SimPad:
         self._timeline.sort(key=lambda e: e[0])
         self._lost = False
         self._forced_lost = False
+        self.rumbles: list[tuple[float, float, float]] = []  # (t, strength, duration_s): force feedback played
+
+    def rumble(self, strength: float, duration_s: float) -> bool:
+        """The simulated pad has a rumble motor: what it was asked to play is recorded."""
+        self.rumbles.append((self.now(), strength, duration_s))
+        return True
 
     def force_lost(self, lost: bool) -> None:
         """Scenario fault injection: the pad vanishes (and comes back when ``lost`` is False)."""

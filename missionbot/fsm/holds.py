@@ -1,0 +1,75 @@
+"""Bounded holds: the mission waits for a reason, from a start, until a deadline, and every hold
+ends with a resolution. The executive opens and closes them; the console and the run summary read
+them (``Executive.hold`` the open one, ``Executive.holds`` every one of the run).
+
+What the deadline does depends on the hold's kind:
+- localisation inconsistent (a GPS step odometry does not show): the robot config's
+  ``localisation.then`` — ``accept_gps`` (the GPS solution is taken, the plots measured since the
+  step are flagged ``gps_shift_accepted``), ``abort`` (the mission ends), or ``wait`` (the operator
+  is called: the pad rumbles, Y accepts the GPS);
+- anything else (localisation unhealthy, the gas analyzer silent): the operator is called and the
+  hold goes on; it still ends by itself when its cause is gone."""
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass
+
+logger = logging.getLogger(__name__)
+
+
+class HoldKind(str, enum.Enum):
+    INCONSISTENT = "localisation_inconsistent"
+    UNHEALTHY = "localisation_unhealthy"
+    GAS_SILENT = "gas_silent"
+
+
+class AtDeadline(str, enum.Enum):
+    ACCEPT_GPS = "accept_gps"
+    ABORT = "abort"
+    WAIT = "wait"  # call the operator and go on waiting
+
+
+class Resolution(str, enum.Enum):
+    CLEARED = "cleared"  # the cause went away by itself
+    GPS_ACCEPTED_AT_DEADLINE = "gps_accepted_at_deadline"
+    GPS_ACCEPTED_BY_OPERATOR = "gps_accepted_by_operator"
+    ABORTED = "aborted"
+    OPERATOR = "operator"  # the operator took over (a pause, an override, a fault) before it ended
+
+
+@dataclass
+class Hold:
+    kind: HoldKind
+    reason: str  # what the operator reads
+    start_t: float
+    deadline_t: float
+    at_deadline: AtDeadline
+    needs_operator: bool = False  # the deadline passed and only the operator can end it now
+    deadline_passed: bool = False
+    accepted: Resolution | None = None  # the GPS was accepted in it (it ends once localisation is good)
+    resolution: Resolution | None = None
+    end_t: float | None = None
+
+    @property
+    def open(self) -> bool:
+        return self.resolution is None
+
+    def remaining_s(self, now: float) -> float:
+        return max(0.0, self.deadline_t - now)
+
+    def held_s(self, now: float) -> float:
+        return (self.end_t if self.end_t is not None else now) - self.start_t
+
+    def resolve(self, now: float, resolution: Resolution) -> None:
+        if self.resolution is None:
+            self.resolution, self.end_t = resolution, now
+            logger.info("hold %s ended after %.1f s: %s", self.kind.value, now - self.start_t, resolution.value)
+
+    def as_json(self) -> dict:
+        return {"kind": self.kind.value, "reason": self.reason, "start_s": round(self.start_t, 3),
+                "deadline_s": round(self.deadline_t, 3), "at_deadline": self.at_deadline.value,
+                "needs_operator": self.needs_operator,
+                "accepted": None if self.accepted is None else self.accepted.value,
+                "resolution": None if self.resolution is None else self.resolution.value,
+                "end_s": None if self.end_t is None else round(self.end_t, 3)}
