@@ -87,6 +87,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
+    runner.radius95_of = localiser.ekf.radius95
     recorder = None
     if opts.record:
         try:

@@ -283,3 +283,16 @@ def test_gps_step_accepted(tmp_path):
     # the GPS is wrong by 1.2 m in truth: every plot measured after says the operator moved the estimate
     assert all("gps_operator_shift" in w["flags"] for w in summary["waypoints"])
     assert not _unflagged_misplaced(summary)
+
+
+def test_gps_step_stays(tmp_path):
+    """A step that stays and no operator: held for the robot's inconsistent_hold_s (60 s), then
+    the GPS solution is accepted at the deadline and the mission completes."""
+    summary = run_scenario(tmp_path, "gps-step-stays", max_sim_s=400.0)
+    assert summary["outcome"] == "completed"
+    assert all(w["measured"] for w in summary["waypoints"])
+    hold = summary["holds"][0]
+    assert hold["kind"] == "localisation_inconsistent" and hold["resolution"] == "gps_accepted_at_deadline"
+    assert 60.0 <= hold["end_s"] - hold["start_s"] <= 65.0
+    assert all(h["end_s"] - h["start_s"] <= 65.0 for h in summary["holds"])
+    assert not _unflagged_misplaced(summary)

@@ -17,6 +17,7 @@ from filterpy.kalman import KalmanFilter
 from ..messages import FixQuality, GpsFix, GpsVelocity, ImuReading, Pose, wrap_angle as wrap
 from .integrity import Event, GpsIntegrity, HealthLevel, HeadingIntegrity
 from .odometry import OdometryReading
+from .radius import point_covariance, radius95
 
 logger = logging.getLogger(__name__)
 
@@ -110,6 +111,7 @@ class PoseEstimator:
         self._last_innovation: np.ndarray | None = None
         self._last_accepted_quality: FixQuality | None = None
         self._F = np.eye(N)
+        self.shift_doubt_m = 0.0  # a GPS shift taken on trust (deadline, operator): nothing shows it was right
         self._q = np.zeros(N)
 
     @property
@@ -322,6 +324,7 @@ class PoseEstimator:
             return False
         if fix.quality != self._last_quality:
             self._quality_changed_at = fix.t
+            self.shift_doubt_m = 0.0  # a new solution: evidence independent of the one taken on trust
             self._last_quality = fix.quality
         x = self.kf.x
         yaw = x[IYAW, 0]
@@ -398,7 +401,18 @@ class PoseEstimator:
             return False
         self._apply_shift(t, shift, 0.05, "accepted by the operator" if by_operator else
                           "accepted at the hold's deadline")
+        # the estimate is where the GPS says, but which of the two was right is not known: the
+        # 95 % radius covers the shift until a new solution (a fix-quality change) removes the doubt
+        self.shift_doubt_m = max(self.shift_doubt_m, float(np.hypot(*shift)))
         return True
+
+    def radius95(self, forward: float = 0.0, left: float = 0.0) -> float:
+        """The 2-D 95 % radius (m) of a body-fixed point (forward, left of the axle centre), from the
+        full covariance, widened by the size of a GPS shift accepted on trust."""
+        if not self.initialised:
+            return float("inf")
+        P3 = self.kf.P[np.ix_((IX, IY, IYAW), (IX, IY, IYAW))]
+        return radius95(point_covariance(P3, float(self.kf.x[IYAW, 0]), forward, left)) + self.shift_doubt_m
 
     def update_course(self, velocity: GpsVelocity) -> None:
         if not self.initialised or velocity.course is None:

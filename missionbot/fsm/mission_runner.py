@@ -76,6 +76,12 @@ class MissionRunner:
         self.position_sigma: float | None = None
         self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
+        # the 2-D 95 % radius of a body point (forward, left), m: the estimator's (set by the wiring);
+        # the point is where parking errors are measured (the axle centre unless set)
+        self.radius95_of = None
+        self.measure_point: tuple[float, float] = (0.0, 0.0)
+        self._parked_samples: dict[int, list[int]] = {}  # waypoint → [inside, all] (simulation)
+        self._next_parked_sample = 0.0
         self.measured_spans: list[tuple[int, int, float, float | None]] = []  # (waypoint, record, start, end)
         self.now = 0.0
         if progress is not None:
@@ -152,6 +158,24 @@ class MissionRunner:
                 result.flags = sorted(set(result.flags) | {flag})
                 flagged.append(result.id)
         return sorted(set(flagged))
+
+    def _point(self, pose: Pose) -> tuple[float, float]:
+        forward, left = self.measure_point
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        return pose.x + c * forward - s * left, pose.y + s * forward + c * left
+
+    def _sample_parked(self, now: float, pose: Pose | None) -> None:
+        """Simulation: is the estimate's true error (at the measured point) inside the radius the
+        estimator reports now? Twice a second while parked at a waypoint."""
+        if self.truth is None or self.radius95_of is None or pose is None or now < self._next_parked_sample:
+            return
+        self._next_parked_sample = now + 0.5
+        (ex, ey), (tx, ty) = self._point(pose), self._point(self.truth())
+        inside = math.hypot(ex - tx, ey - ty) <= self.radius95_of(*self.measure_point)
+        counts = self._parked_samples.setdefault(self.index, [0, 0])
+        counts[0] += int(inside)
+        counts[1] += 1
+        self.results[self.index].inside_radius95 = counts[0] / counts[1]
 
     def _close_span(self, now: float) -> None:
         self.measured_spans = [(i, r, start, now if r == self.measurement_id and end is None else end)
@@ -239,6 +263,8 @@ class MissionRunner:
             elif out.status is Status.FAILURE:
                 self._motion_failed(now, pose)
             return out.command if out.status is Status.RUNNING else DriveCommand.stop()
+        if state in (m.LOWER, m.MEASURE, m.RAISE, m.WAIT):
+            self._sample_parked(now, pose)
         if state in (m.LOWER, m.MEASURE) and not self.localisation_consistent:
             self.measure_flags.add("gps_inconsistent")  # under way: kept, and flagged
         if state in (m.LOWER, m.RAISE):
@@ -320,8 +346,10 @@ class MissionRunner:
             result.park_error_true_m = math.hypot(true.x - wp.x, true.y - wp.y)
             result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
         result.position_sigma_m = self.position_sigma
+        result.radius95_m = self.radius95_of(*self.measure_point) if self.radius95_of is not None else None
         self.measure_flags = {"gps_operator_shift"} if self.operator_shift else set()
-        if self.position_sigma is not None and self.position_sigma > wp.tolerance_m:
+        uncertain = result.radius95_m if result.radius95_m is not None else self.position_sigma
+        if uncertain is not None and uncertain > wp.tolerance_m:
             self.measure_flags.add("low_accuracy")  # parked on an estimate less certain than the tolerance
         self.task_index = self._resume_task if self._resume_task is not None else 0
         self._resume_task = None

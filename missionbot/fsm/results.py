@@ -19,6 +19,8 @@ class WaypointResult:
     park_error_true_deg: float | None = None
     attempts: int = 0
     position_sigma_m: float | None = None  # the estimator's 1σ when parked
+    radius95_m: float | None = None  # the 2-D 95 % radius when parked (at the point parking is measured)
+    inside_radius95: float | None = None  # simulation: share of parked samples whose true error lay inside it
     flags: list = field(default_factory=list)
     flux: dict | None = None  # value, se, method, n, units, true (simulation), flags, curve
 
