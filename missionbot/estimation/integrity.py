@@ -46,6 +46,7 @@ class Event:
 class _Episode:
     start: float
     innovations: list = field(default_factory=list)
+    abrupt: bool = True  # it began with a fix-to-fix change no drift makes (a step), not a slow drift
 
     @property
     def largest(self) -> float:
@@ -66,10 +67,10 @@ class GpsIntegrity:
     def consistent(self) -> bool:
         return self.inconsistent_since is None
 
-    def rejected(self, t: float, innovation: np.ndarray, sigma: float) -> np.ndarray | None:
+    def rejected(self, t: float, innovation: np.ndarray, sigma: float, abrupt: bool = True) -> np.ndarray | None:
         """One more rejected fix; returns the steady shift once the rejections agree (else None)."""
         if self.episode is None:
-            self.episode = _Episode(t)
+            self.episode = _Episode(t, abrupt=abrupt)
         self.episode.innovations.append(np.asarray(innovation, dtype=float).reshape(2).copy())
         run = self.episode
         if t - run.start < STEP_DECLARE_S or len(run.innovations) < 3:
@@ -136,8 +137,12 @@ class HealthLevel:
         self.healthy = False
         self.since = -math.inf
 
-    def update(self, now: float, sigma: float, quality: FixQuality | None, fresh: bool) -> bool:
+    def update(self, now: float, sigma: float, quality: FixQuality | None, fresh: bool,
+               fix_sigma: float = 0.0) -> bool:
         bad, good = HEALTH_SIGMA.get(quality, HEALTH_SIGMA[FixQuality.STANDALONE])
+        # a poor sky (high HDOP) widens what the receiver can give: the levels follow the fix's σ
+        if math.isfinite(fix_sigma):
+            bad, good = max(bad, 2.0 * fix_sigma), max(good, 1.5 * fix_sigma)
         want = fresh and (sigma < good or (self.healthy and sigma <= bad))
         if want != self.healthy and (now - self.since >= DWELL_S or not fresh or sigma > 2 * bad):
             self.healthy, self.since = want, now

@@ -1,0 +1,56 @@
+"""What a fix may do to the estimate: one chi-square gate on the innovation covariance the update
+itself uses, a sequential test for a step (CUSUM on the whitened innovations, so it scales with
+the fix's σ and HDOP and with the filter's own uncertainty), and the tell between a GPS step and
+dead reckoning drifting: a step is abrupt from one fix to the next, drift is not. Rejections that
+are not a step are a lockout, and the filter recovers from it (``PoseEstimator._recover``)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+CHI2_2DOF_999 = 13.82  # the gate: 99.9 % of a consistent filter's fixes pass it
+CUSUM_ALLOWANCE = 1.0  # σ of mean shift the test lets pass per fix (white noise drifts no further)
+CUSUM_THRESHOLD = 10.0  # σ accumulated beyond the allowance: a step (~3 fixes of a 5σ step)
+ABRUPT_SIGMAS = 5.0  # fix-to-fix change of the innovation, in its own σ, that no drift makes
+LOCKOUT_S = 1.5  # rejected this long without being a step: the filter, not the GPS, is off
+
+
+def whiten(innovation: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """L⁻¹ν with S = L·Lᵀ: components of unit variance where the filter is consistent."""
+    return np.linalg.solve(np.linalg.cholesky(S), innovation).reshape(-1)
+
+
+def mahalanobis2(innovation: np.ndarray, S: np.ndarray) -> float:
+    return float((innovation.T @ np.linalg.solve(S, innovation))[0, 0])
+
+
+class StepTest:
+    """Two-sided CUSUM per axis on whitened innovations of the fixes that passed the gate: a
+    small lasting step that the gate lets through one fix at a time is still a step."""
+
+    def __init__(self, allowance: float = CUSUM_ALLOWANCE, threshold: float = CUSUM_THRESHOLD):
+        self.allowance, self.threshold = allowance, threshold
+        self.g = np.zeros((2, 2))  # (axis, up/down)
+
+    def update(self, w: np.ndarray) -> bool:
+        k = self.allowance
+        self.g[:, 0] = np.minimum(np.maximum(0.0, self.g[:, 0] + w - k), 2 * self.threshold)
+        self.g[:, 1] = np.minimum(np.maximum(0.0, self.g[:, 1] - w - k), 2 * self.threshold)
+        return bool(self.g.max() > self.threshold)
+
+    def reset(self) -> None:
+        self.g[:] = 0.0
+
+
+def abrupt(innovation: np.ndarray, previous: np.ndarray | None, white_var: float, motion_var: float) -> bool:
+    """Did the innovation change from the previous fix more than two fixes' white noise and the
+    motion's own uncertainty between them allow? (A step does; slow drift does not.)"""
+    if previous is None:
+        return True
+    change = (innovation - previous).reshape(-1)
+    return float(change @ change) > ABRUPT_SIGMAS ** 2 * (2.0 * white_var + motion_var + 1e-6)
+
+
+def sigma_floor(value: float) -> float:
+    return max(value, 1e-3) if math.isfinite(value) else 1.0

@@ -1,0 +1,154 @@
+"""The motion model and the motion measurements: prediction along the odometry's (v, ω), the
+wheels' speed and turn rate through their learnt scales, the gyro (with its bias) and the compass
+(with its learnt heading-dependent offset), one tick's readings in one update."""
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from ..messages import ImuReading, wrap_angle as wrap
+from .gps_model import propagate_bias
+from .odometry import OdometryReading
+from .state import IBG, IC0, IB2, ISV, ISW, IV, IW, IX, IY, IYAW, N, OFFSETS, offset_basis, offset_of
+
+logger = logging.getLogger(__name__)
+
+CHI2_1DOF = 10.83  # 99.9 %
+UNOBSERVED_ACCEL = 0.8  # m/s²: how fast the speed can change when no wheel says what it is
+UNOBSERVED_YAW_ACCEL = 1.5  # rad/s²
+
+
+class MotionModel:
+    """Mixed into the estimator: ``self.kf`` (filterpy), ``self.cfg``, ``self.t``."""
+
+    def predict(self, t: float) -> None:
+        if not self.initialised or self.t is None or t <= self.t:
+            return
+        dt = t - self.t
+        self.t = t
+        x = self.kf.x
+        yaw, v, w = x[IYAW:IW + 1, 0].tolist()  # plain floats: numpy scalars are slow one by one
+        c, s = math.cos(yaw), math.sin(yaw)
+        F = self._F  # the identity but for the entries set here, every call
+        F[IX, IYAW], F[IX, IV] = -v * s * dt, c * dt
+        F[IY, IYAW], F[IY, IV] = v * c * dt, s * dt
+        F[IYAW, IW] = dt
+        cfg = self.cfg
+        dist, turn = abs(v) * dt, abs(w) * dt
+        q = self._q
+        q[IX] = q[IY] = cfg.pos_noise_per_m ** 2 * dist + 1e-10  # random walks in distance, not time
+        q[IYAW] = cfg.yaw_noise_per_rad ** 2 * turn + cfg.yaw_noise_per_m ** 2 * dist + 1e-10
+        q[IV] = (cfg.accel_noise * dt) ** 2
+        q[IW] = (cfg.yaw_accel_noise * dt) ** 2
+        q[IBG] = cfg.gyro_bias_walk ** 2 * dt
+        q[IC0:IB2 + 1] = cfg.offset_walk ** 2 * dt if cfg.learn_compass_offset else 0.0
+        q[ISV] = q[ISW] = cfg.scale_walk ** 2 * dist
+        propagate_bias(F, q, self._gps_error, dt)
+        x = x.copy()
+        x[IX, 0] += v * c * dt
+        x[IY, 0] += v * s * dt
+        x[IYAW, 0] = wrap(yaw + w * dt)
+        x[self._bias_rows, 0] *= F[self._bias_rows, self._bias_rows]
+        self.kf.x = x
+        P = F @ self.kf.P @ F.T
+        P.flat[::N + 1] += q
+        self.kf.P = P
+
+    # The motion measurements of one tick (odometry v and ω, gyro, compass) as stacked rows.
+    def _motion_rows(self, odo: OdometryReading | None, reading: ImuReading | None):
+        P = self.kf.P
+        x = self.kf.x[:, 0].tolist()
+        H = np.zeros((4, N))
+        z, hx, r = [], [], []
+        angles = ()
+        if odo is not None:  # the wheels read the speed and turn rate times their scales
+            H[0, IV], H[0, ISV] = x[ISV], x[IV]
+            H[1, IW], H[1, ISW] = x[ISW], x[IW]
+            z += [odo.v, odo.omega]
+            hx += [x[ISV] * x[IV], x[ISW] * x[IW]]
+            r += [odo.var_v, odo.var_omega]
+        if reading is not None:
+            n = len(z)
+            H[n, IW] = H[n, IBG] = 1.0
+            gyro = x[IW] + x[IBG]
+            if self._gated(H[n], reading.yaw_rate - gyro, self.cfg.gyro_sigma ** 2, P):
+                z.append(reading.yaw_rate)
+                hx.append(gyro)
+                r.append(self.cfg.gyro_sigma ** 2)
+                n += 1
+            else:
+                H[n] = 0.0
+            yaw, coefficients = x[IYAW], x[IC0:IB2 + 1]
+            _c0, a1, b1, a2, b2 = coefficients
+            basis = offset_basis(yaw)
+            _, c1, s1, c2, s2 = basis
+            H[n, IYAW] = 1.0 - a1 * s1 + b1 * c1 - 2 * a2 * s2 + 2 * b2 * c2  # d(compass)/dψ
+            H[n, OFFSETS] = basis
+            compass = yaw + offset_of(coefficients, basis)
+            if self._gated(H[n], wrap(reading.yaw - compass), self.cfg.compass_sigma ** 2, P):
+                z.append(reading.yaw)
+                hx.append(compass)
+                r.append(self.cfg.compass_sigma ** 2)
+                angles = (n,)
+                self.health.compass_accepted += 1
+                self.heading.compass(reading.t, True)
+            else:
+                self.health.compass_rejected += 1
+                self.heading.compass(reading.t, False)
+        n = len(z)
+        return H[:n], np.array(z).reshape(n, 1), np.array(hx).reshape(n, 1), np.diag(r), angles
+
+    @staticmethod
+    def _gated(h: np.ndarray, innovation: float, r: float, P: np.ndarray) -> bool:
+        return innovation * innovation / (float(h @ P @ h) + r) <= CHI2_1DOF
+
+    def update_odometry(self, odo: OdometryReading) -> None:
+        self.update_motion(odo, None)
+
+    def update_imu(self, reading: ImuReading) -> None:
+        self.update_motion(None, reading)
+
+    def update_motion(self, odo: OdometryReading | None, reading: ImuReading | None) -> None:
+        """Wheel odometry, gyro and compass of one tick in a single update (independent
+        measurements of one instant); the gyro and the compass are gated one by one first."""
+        if reading is not None:
+            self._last_compass = reading
+        if not self.initialised or (odo is None and reading is None):
+            return
+        self.predict(max(r.t for r in (odo, reading) if r is not None))
+        H, z, hx, R, angles = self._motion_rows(odo, reading)
+        if len(z):
+            self._update(z, H, hx, R, angle_rows=angles)
+        if reading is not None and self.heading.in_doubt(reading.t):
+            self._reinitialise_heading(reading)
+
+    def _reinitialise_heading(self, reading: ImuReading) -> None:
+        """Every compass reading rejected for a while: the filter's heading has gone wrong, not the
+        compass — if the compass (with its learned offset) agrees with the GPS course, or when
+        there has been no course to ask for long enough, the heading starts again from it."""
+        yaw = wrap(reading.yaw - self.compass_offset(reading.yaw))
+        since = self.heading.rejected_since
+        course = self._last_course
+        if course is not None and reading.t - course[0] <= 2.0:
+            if abs(wrap(yaw - course[1])) > self.cfg.course_agrees_rad:
+                return  # the compass disagrees with the track too: wait (it may be disturbed)
+            how, sigma = f"it agrees with the GPS course within {math.degrees(abs(wrap(yaw - course[1]))):.1f}°", 3.0
+        elif reading.t - since >= self.cfg.compass_alone_after_s:
+            how, sigma = "no GPS course to check it against", 10.0
+        else:
+            return
+        self.kf.x[IYAW, 0] = yaw
+        P = self.kf.P
+        P[IYAW, :] = 0.0
+        P[:, IYAW] = 0.0
+        P[IYAW, IYAW] = math.radians(sigma) ** 2
+        self.heading.reinitialised(reading.t, how)
+
+    def motion_unobserved(self, dt: float) -> None:
+        """No fresh wheel odometry this tick: the speed is not known, so its variance grows as a
+        vehicle's can (its acceleration limit), not by the small random walk odometry keeps in check."""
+        if self.initialised:
+            self.kf.P[IV, IV] = min(self.kf.P[IV, IV] + (UNOBSERVED_ACCEL * dt) ** 2 * 25.0, 4.0)
+            self.kf.P[IW, IW] = min(self.kf.P[IW, IW] + (UNOBSERVED_YAW_ACCEL * dt) ** 2 * 25.0, 4.0)
