@@ -37,6 +37,12 @@ class StartSpec:
 class GpsSpec:
     model: GpsModel = "rtk_fixed"
     rate_hz: float = 5.0
+    hdop: Optional[float] = None  # overrides the model's HDOP; the receiver's errors scale with it
+
+    def validate(self):
+        if self.hdop is not None and not 0.5 <= self.hdop <= 50.0:
+            return "hdop", "must be within 0.5..50"
+        return None
 
 
 @dataclass(frozen=True)

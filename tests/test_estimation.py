@@ -4,6 +4,7 @@ import math
 import pytest
 
 from missionbot.estimation.ekf import EstimatorConfig, PoseEstimator
+from missionbot.estimation.state import IBX
 from missionbot.estimation.odometry import STATIONARY_VARIANCE, OdometryReading, odometry
 from missionbot.messages import FixQuality, GpsFix, ImuReading, Pose
 from missionbot.scenario import GpsSpec, ImuSpec, Scenario
@@ -67,7 +68,22 @@ def test_a_lasting_shift_after_a_quality_change_is_accepted_in_bounded_time():
             accepted_at = accepted_at or t
         t += 0.2
     assert accepted_at is not None and accepted_at - 10.0 <= 2.5
-    assert ekf.pose.x == pytest.approx(11.2, abs=0.3)
+    # the new solution's offset is its own correlated error (a Gauss-Markov state restarted at the
+    # quality change), not a move the wheels did not see: the estimate keeps to where RTK had it,
+    # it is never inconsistent, and the offset is in the GPS error state
+    assert ekf.health.consistent and ekf.pose.x == pytest.approx(10.0, abs=0.3)
+    assert ekf.kf.x[IBX, 0] == pytest.approx(1.2, abs=0.3)
+
+
+def test_a_lasting_shift_beyond_the_new_solutions_error_is_accepted_in_bounded_time():
+    ekf = standing_filter()
+    t, accepted_at = 10.0, None
+    while t < 20.0:  # DGPS now, 4 m off from the RTK position: no DGPS error is that large
+        if ekf.update_gps(fix(t, 14.0, 5.0, FixQuality.DGPS, 0.5)) or ekf.health.shifts_accepted:
+            accepted_at = accepted_at or t
+        t += 0.2
+    assert accepted_at is not None and accepted_at - 10.0 <= 2.5
+    assert ekf.pose.x == pytest.approx(14.0, abs=1.0) and ekf.health.consistent
 
 
 def test_process_noise_grows_with_motion_only():

@@ -49,6 +49,7 @@ class PoseEstimator(MotionModel):
         self._last_accepted_quality: FixQuality | None = None
         self._gps_error: GpsErrorModel | None = None
         self._fix_sigma = float("inf")
+        self._hdop = 1.0
         self._F = np.eye(N)
         self._q = np.zeros(N)
         self._bias_rows = np.array([IBX, IBY])
@@ -72,11 +73,14 @@ class PoseEstimator(MotionModel):
 
     @property
     def velocity(self) -> tuple[float, float]:
-        return float(self.kf.x[IV, 0]), float(self.kf.x[IW, 0])
+        """(v, ω) over the ground."""
+        x = self.kf.x
+        return float(x[ISV, 0] * x[IV, 0]), float(x[ISW, 0] * x[IW, 0])
 
     @property
     def odometry_scale(self) -> tuple[float, float]:
-        """(speed, turn rate) the wheels read per true unit: the learnt effective radius and track."""
+        """Ground speed per wheel speed, true turn per wheel turn: the learnt effective wheel
+        radius and track width (1, 1 on firm ground)."""
         return float(self.kf.x[ISV, 0]), float(self.kf.x[ISW, 0])
 
     def compass_offset(self, yaw: float) -> float:
@@ -146,6 +150,7 @@ class PoseEstimator(MotionModel):
             return False
         model = self._gps_error = error_model(fix.quality, fix.sigma)
         self._fix_sigma = fix.sigma
+        self._hdop = fix.hdop if fix.hdop is not None else 5.0
         if fix.quality != self._last_quality:
             self._quality_changed_at = fix.t
             self._last_quality = fix.quality
@@ -159,7 +164,7 @@ class PoseEstimator(MotionModel):
         z = np.array([[fix.x], [fix.y]])
         lag = self.t - fix.t
         if lag > 0:  # the fix is older than the filter: carry it forward along the motion
-            v, yaw = x[IV, 0], x[IYAW, 0]
+            v, yaw = x[ISV, 0] * x[IV, 0], x[IYAW, 0]
             z += np.array([[v * math.cos(yaw) * lag], [v * math.sin(yaw) * lag]])
             R += np.eye(2) * (0.05 * lag) ** 2 + np.eye(2) * self.kf.P[IV, IV] * lag * lag
         interval = fix.t - self._last_fix_t if self._last_fix_t is not None else 0.2
@@ -269,7 +274,8 @@ class PoseEstimator(MotionModel):
         self._last_course = (velocity.t, course)
         H = np.zeros((1, N))
         H[0, IYAW] = 1.0
-        sigma = max(self.cfg.course_sigma_floor, 0.05 / max(velocity.speed, 0.1))
+        # a receiver's Doppler speed noise grows with its HDOP as its positions' does
+        sigma = max(self.cfg.course_sigma_floor, 0.05 * max(1.0, self._hdop) / max(velocity.speed, 0.1))
         y = wrap(course - self.kf.x[IYAW, 0])
         if y * y / (self.kf.P[IYAW, IYAW] + sigma ** 2) <= CHI2_1DOF:
             self._update(np.array([[course]]), H, np.array([[self.kf.x[IYAW, 0]]]), np.array([[sigma ** 2]]),

@@ -29,12 +29,14 @@ class MotionModel:
         dt = t - self.t
         self.t = t
         x = self.kf.x
-        yaw, v, w = x[IYAW:IW + 1, 0].tolist()  # plain floats: numpy scalars are slow one by one
+        yaw, wheel_v, wheel_w = x[IYAW:IW + 1, 0].tolist()  # plain floats: numpy scalars are slow one by one
+        kv, kw = float(x[ISV, 0]), float(x[ISW, 0])
+        v, w = kv * wheel_v, kw * wheel_w  # over the ground: the wheels' speed and turn rate through their scales
         c, s = math.cos(yaw), math.sin(yaw)
         F = self._F  # the identity but for the entries set here, every call
-        F[IX, IYAW], F[IX, IV] = -v * s * dt, c * dt
-        F[IY, IYAW], F[IY, IV] = v * c * dt, s * dt
-        F[IYAW, IW] = dt
+        F[IX, IYAW], F[IX, IV], F[IX, ISV] = -v * s * dt, kv * c * dt, wheel_v * c * dt
+        F[IY, IYAW], F[IY, IV], F[IY, ISV] = v * c * dt, kv * s * dt, wheel_v * s * dt
+        F[IYAW, IW], F[IYAW, ISW] = kw * dt, wheel_w * dt
         cfg = self.cfg
         dist, turn = abs(v) * dt, abs(w) * dt
         q = self._q
@@ -63,16 +65,15 @@ class MotionModel:
         H = np.zeros((4, N))
         z, hx, r = [], [], []
         angles = ()
-        if odo is not None:  # the wheels read the speed and turn rate times their scales
-            H[0, IV], H[0, ISV] = x[ISV], x[IV]
-            H[1, IW], H[1, ISW] = x[ISW], x[IW]
+        if odo is not None:  # the state's v and ω are the wheels' own; the scales take them to the ground
+            H[0, IV] = H[1, IW] = 1.0
             z += [odo.v, odo.omega]
-            hx += [x[ISV] * x[IV], x[ISW] * x[IW]]
+            hx += [x[IV], x[IW]]
             r += [odo.var_v, odo.var_omega]
         if reading is not None:
             n = len(z)
-            H[n, IW] = H[n, IBG] = 1.0
-            gyro = x[IW] + x[IBG]
+            H[n, IW], H[n, ISW], H[n, IBG] = x[ISW], x[IW], 1.0  # the gyro reads the true turn (and its bias)
+            gyro = x[ISW] * x[IW] + x[IBG]
             if self._gated(H[n], reading.yaw_rate - gyro, self.cfg.gyro_sigma ** 2, P):
                 z.append(reading.yaw_rate)
                 hx.append(gyro)

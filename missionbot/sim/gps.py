@@ -7,7 +7,7 @@ import collections
 import datetime
 import math
 import random
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import pynmea2
 
@@ -44,9 +44,11 @@ def _nmea_angle(value: float, degree_digits: int) -> tuple[str, bool]:
 
 class SimGps:
     def __init__(self, frame: LocalFrame, model: str, rate_hz: float, port, rng: random.Random,
-                 antenna_xy: tuple[float, float] = (0.0, 0.0), start_utc: datetime.datetime | None = None):
+                 antenna_xy: tuple[float, float] = (0.0, 0.0), start_utc: datetime.datetime | None = None,
+                 hdop: float | None = None):
         self.frame = frame
-        self.model = self.base_model = MODELS[model]
+        self.hdop = hdop
+        self.model = self.base_model = self._sky(MODELS[model])
         self.period = 1.0 / rate_hz
         self.port = port
         self.rng = rng
@@ -93,8 +95,16 @@ class SimGps:
     def set_model(self, name: str | None) -> None:
         """A fix-quality change (RTK lost, DGPS back…): its error model and its GGA quality;
         ``None`` goes back to the scenario's model. The correlated error starts afresh."""
-        self.model = MODELS[name] if name else self.base_model
+        self.model = self._sky(MODELS[name]) if name else self.base_model
         self.wander = [self.rng.gauss(0.0, self.model.wander_sigma) for _ in range(2)]
+
+    def _sky(self, model: ErrorModel) -> ErrorModel:
+        """A poorer (or better) sky than the model's: its HDOP, and every error scaled with it."""
+        if self.hdop is None:
+            return model
+        k = self.hdop / model.hdop
+        return replace(model, hdop=self.hdop, wander_sigma=model.wander_sigma * k, white_sigma=model.white_sigma * k,
+                       speed_sigma=model.speed_sigma * k)
 
     @property
     def raw_rmse(self) -> float | None:

@@ -35,7 +35,8 @@ class SimHardware:
         if pty:
             self.ports = {"gps": PtyPort(), "imu": PtyPort(), "gas": PtyPort()}
             self.robot.gps = SimGps(LocalFrame(*FIELD_DATUM), scenario.gps.model, scenario.gps.rate_hz,
-                                    self.ports["gps"], self.robot.sensor_rng(), tuple(robot.gps.lever_arm_m))
+                                    self.ports["gps"], self.robot.sensor_rng(), tuple(robot.gps.lever_arm_m),
+                                    hdop=scenario.gps.hdop)
             self.robot.imu = SimImu(self.ports["imu"], scenario.imu.rate_hz, self.robot.sensor_rng(),
                                     scenario.imu.compass_offset_deg)
             # no mission here: every plot has the scenario's default flux
