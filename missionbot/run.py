@@ -88,6 +88,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive.acknowledge_hook = drive.acknowledge
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
     runner.radius95_of = localiser.ekf.radius95
+    runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:
         try:

@@ -19,7 +19,7 @@ from . import gps_policy as policy
 from .gps_model import GpsErrorModel, error_model, position_rows, restart_bias
 from .integrity import Event, GpsIntegrity, HealthLevel, HeadingIntegrity
 from .motion import CHI2_1DOF, MotionModel
-from .radius import point_covariance, radius95
+from .radius import CIRCULAR_95, point_covariance, radius95
 from .state import (IBG, IBX, IBY, ISV, ISW, IV, IW, IX, IY, IYAW, N, OFFSETS, EstimatorConfig,
                     EstimatorHealth, offset_basis, offset_of)
 
@@ -54,6 +54,7 @@ class PoseEstimator(MotionModel):
         self._q = np.zeros(N)
         self._bias_rows = np.array([IBX, IBY])
         self.step_test = policy.StepTest()
+        self.fix_step_m = 0.0  # 1σ per axis of how far one fix moves the position estimate
         self.shift_doubt_m = 0.0  # a GPS shift taken on trust (deadline, operator): nothing shows it was right
 
     @property
@@ -171,6 +172,8 @@ class PoseEstimator(MotionModel):
         self._last_fix_t = fix.t
         innovation = z - hx
         S = H @ self.kf.P @ H.T + R  # the one innovation covariance: for the gate and the update
+        PHt = (self.kf.P @ H.T)[(IX, IY), :]
+        self.fix_step_m = math.sqrt(max(0.0, float(np.trace(PHt @ np.linalg.solve(S, PHt.T))) / 2.0))
         # the speed's own uncertainty over the interval: with no odometry a step may be the motion
         motion_var = float(self.kf.P[IV, IV]) * max(interval, 0.05) ** 2
         abrupt = policy.abrupt(innovation, self._previous_innovation, white_var, motion_var)
@@ -262,6 +265,11 @@ class PoseEstimator(MotionModel):
             return float("inf")
         P3 = self.kf.P[np.ix_((IX, IY, IYAW), (IX, IY, IYAW))]
         return radius95(point_covariance(P3, float(self.kf.x[IYAW, 0]), forward, left)) + self.shift_doubt_m
+
+    def settle_resolution(self, window_s: float = 1.0, rate_hz: float = 5.0) -> float:
+        """The smallest parking tolerance the estimate can hold still to over a settle window:
+        what the fixes of the window move it by (95 %, 2-D), nothing where the GPS is precise."""
+        return CIRCULAR_95 * self.fix_step_m * math.sqrt(window_s * rate_hz)
 
     def update_course(self, velocity: GpsVelocity) -> None:
         if not self.initialised or velocity.course is None:

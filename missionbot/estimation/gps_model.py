@@ -19,7 +19,7 @@ from .state import IBX, IBY, IX, IY, IYAW, N
 # faster than it does averages it away and claims a precision it does not have.
 GAUSS_MARKOV = {
     FixQuality.STANDALONE: (60.0, 0.9), FixQuality.DGPS: (150.0, 0.9), FixQuality.PPS: (60.0, 0.9),
-    FixQuality.RTK_FLOAT: (90.0, 0.85), FixQuality.RTK_FIXED: (90.0, 0.3), FixQuality.DEAD_RECKONING: (60.0, 0.9),
+    FixQuality.RTK_FLOAT: (90.0, 0.85), FixQuality.RTK_FIXED: (90.0, 0.2), FixQuality.DEAD_RECKONING: (60.0, 0.9),
 }
 
 
@@ -30,9 +30,12 @@ class GpsErrorModel:
     white_sigma: float  # per-fix noise per axis, m
 
 
+WHITE_FLOOR_M = 0.01  # no receiver's fix-to-fix noise is below a centimetre
+
+
 def error_model(quality: FixQuality, fix_sigma: float) -> GpsErrorModel:
     tau, share = GAUSS_MARKOV.get(quality, (60.0, 0.9))
-    return GpsErrorModel(tau, fix_sigma * math.sqrt(share), fix_sigma * math.sqrt(1.0 - share))
+    return GpsErrorModel(tau, fix_sigma * math.sqrt(share), max(WHITE_FLOOR_M, fix_sigma * math.sqrt(1.0 - share)))
 
 
 def propagate_bias(F: np.ndarray, q: np.ndarray, model: GpsErrorModel | None, dt: float) -> None:

@@ -10,8 +10,8 @@ import math
 import numpy as np
 
 CHI2_2DOF_999 = 13.82  # the gate: 99.9 % of a consistent filter's fixes pass it
-CUSUM_ALLOWANCE = 1.0  # σ of mean shift the test lets pass per fix (white noise drifts no further)
-CUSUM_THRESHOLD = 10.0  # σ accumulated beyond the allowance: a step (~3 fixes of a 5σ step)
+CUSUM_ALLOWANCE = 2.0  # σ of mean shift the test lets pass per fix (a receiver noisier than it says stays below)
+CUSUM_THRESHOLD = 8.0  # σ accumulated beyond the allowance: a step (~3 fixes of a 5σ step)
 ABRUPT_SIGMAS = 5.0  # fix-to-fix change of the innovation, in its own σ, that no drift makes
 LOCKOUT_S = 1.5  # rejected this long without being a step: the filter, not the GPS, is off
 

@@ -79,6 +79,7 @@ class MissionRunner:
         # the 2-D 95 % radius of a body point (forward, left), m: the estimator's (set by the wiring);
         # the point is where parking errors are measured (the axle centre unless set)
         self.radius95_of = None
+        self.settle_resolution_of = None  # the estimator's: the least tolerance its estimate holds still to
         self.measure_point: tuple[float, float] = (0.0, 0.0)
         self._parked_samples: dict[int, list[int]] = {}  # waypoint → [inside, all] (simulation)
         self._next_parked_sample = 0.0
@@ -322,7 +323,10 @@ class MissionRunner:
     # -- phases --------------------------------------------------------------------------------
     def _goal(self) -> Goal:
         wp = self.waypoint
-        return Goal(Pose(wp.x, wp.y, wp.yaw), wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, wp.reverse)
+        # a poor sky moves the estimate more from fix to fix than the tolerance: parking settles to
+        # what it can resolve (and the plot is flagged low_accuracy by its radius), not for ever
+        tolerance = max(wp.tolerance_m, self.settle_resolution_of() if self.settle_resolution_of else 0.0)
+        return Goal(Pose(wp.x, wp.y, wp.yaw), tolerance, wp.tolerance_rad, wp.speed_mps, wp.reverse)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
         self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
