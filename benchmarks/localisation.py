@@ -1,13 +1,19 @@
-"""Localisation integrity figures, per GPS grade and for GPS steps (prints; not a test).
+"""Localisation integrity figures (prints; not a test).
 
-Per grade (standalone, DGPS, RTK float, RTK fixed; a ±7° heading-dependent compass offset): mission
-time relative to RTK fixed, holds, heading RMSE, true parking error p50/p95, the share of
-measurements flagged. For RTK-fixed steps of 1–2 m lasting up to 60 s, on the way and while
-measuring: the largest true error of an unflagged measurement."""
+Per GPS grade (standalone, DGPS, RTK float, RTK fixed; a ±7° heading-dependent compass offset)
+× condition (nominal; wheels slipping 5 %; a 1 m GPS step at t = 60 s that stays; HDOP 4), on a
+six-plot mission, judged against the simulator's true pose:
+time inconsistent, holds and the longest, heading RMSE, true parking error p95, the share of
+parked samples whose true error lay inside the reported 95 % radius (aim 95 ± 3 %), and
+measurements with a true error above 3× their radius that carry no flag (must be none).
+
+    PYTHONPATH=. python benchmarks/localisation.py [--seeds N] [--grades g1,g2] [--conditions c1,c2]
+"""
 from __future__ import annotations
 
+import argparse
 import logging
-import random
+import math
 import statistics
 import tempfile
 from pathlib import Path
@@ -15,11 +21,12 @@ from pathlib import Path
 from missionbot.config import load_robot
 from missionbot.mission import load_mission
 from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import FaultSpec, GpsSpec, ImuSpec, Scenario
+from missionbot.scenario import FaultSpec, GpsSpec, ImuSpec, Scenario, WheelsSpec
 
 logging.basicConfig(level=logging.ERROR)
 GRADES = ("standalone", "dgps", "rtk_float", "rtk_fixed")
-SEEDS = (1, 2, 3)
+CONDITIONS = ("nominal", "slip", "step", "hdop4")
+PLACE_FLAGS = {"gps_inconsistent", "gps_operator_shift", "gps_shift_accepted", "low_accuracy"}
 MISSION = """name: six
 defaults: {speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, measure_s: 20}
 waypoints:
@@ -32,11 +39,28 @@ waypoints:
 """
 
 
+def scenario_of(grade: str, condition: str) -> Scenario:
+    gps = GpsSpec(model=grade, hdop=4.0 if condition == "hdop4" else None)
+    faults = [FaultSpec(at_s=60.0, kind="gps_jump", dx_m=0.8, dy_m=0.6)] if condition == "step" else []
+    return Scenario(gps=gps, imu=ImuSpec(compass_offset_deg=7.0),
+                    wheels=WheelsSpec(slip=0.05 if condition == "slip" else 0.0), faults=faults)
+
+
 def _run(folder: Path, scenario: Scenario, seed: int) -> dict:
     path = folder / "six.yaml"
     path.write_text(MISSION)
     return run_mission(load_mission(path), load_robot(), RunOptions(db=str(folder / f"j{seed}.db"), seed=seed,
-                                                                    scenario=scenario, record=False, max_sim_s=3000))
+                                                                    scenario=scenario, record=False, max_sim_s=1500))
+
+
+def inconsistent_s(summary: dict) -> float:
+    total, since = 0.0, None
+    for e in summary["events"]:
+        if e["kind"] == "gps_inconsistent" and since is None:
+            since = e["t_s"]
+        elif e["kind"] in ("gps_consistent", "shift_accepted") and since is not None:
+            total, since = total + e["t_s"] - since, None
+    return total + (summary["sim_time_s"] - since if since is not None else 0.0)
 
 
 def _pct(values, q):
@@ -44,58 +68,42 @@ def _pct(values, q):
     return values[min(len(values) - 1, int(q * len(values)))] if values else float("nan")
 
 
-def grades(folder: Path) -> None:
-    print(f"{'grade':11s} {'time ×RTK':>9s} {'holds':>5s} {'heading°':>8s} {'park p50 cm':>11s} "
-          f"{'p95 cm':>7s} {'flagged':>7s} outcomes")
-    rtk_time = None
-    rows = {}
-    for grade in reversed(GRADES):
-        summaries = [_run(folder, Scenario(gps=GpsSpec(model=grade), imu=ImuSpec(compass_offset_deg=7.0)), seed)
-                     for seed in SEEDS]
-        time_s = statistics.mean(s["sim_time_s"] for s in summaries)
-        rtk_time = rtk_time or time_s
-        parks = [w["park_error_true_m"] * 100 for s in summaries for w in s["waypoints"] if w["arrived"]]
-        measured = [w for s in summaries for w in s["waypoints"] if w["measured"]]
-        flagged = sum(bool(set(w["flags"]) - {"below_detection", "resumed"}) for w in measured)
-        rows[grade] = (f"{grade:11s} {time_s / rtk_time:9.2f} "
-                       f"{statistics.mean(sum(e['kind'] == 'hold' for e in s['events']) for s in summaries):5.1f} "
-                       f"{statistics.mean(s['estimator']['heading_rmse_deg'] for s in summaries):8.2f} "
-                       f"{_pct(parks, 0.5):11.1f} {_pct(parks, 0.95):7.1f} {flagged / max(1, len(measured)):7.0%} "
-                       f"{sorted({s['outcome'] for s in summaries})}")
-    for grade in GRADES:
-        print(rows[grade])
-
-
-def steps(folder: Path, cases: int = 12) -> None:
-    rng = random.Random(5)
-    worst, flagged, total, holds = 0.0, 0, 0, 0
-    for case in range(cases):
-        size = rng.uniform(1.0, 2.0)
-        angle = rng.uniform(0, 6.283)
-        at = rng.uniform(3.0, 150.0)  # on the way, parking or measuring
-        duration = rng.uniform(5.0, 60.0)
-        fault = FaultSpec(at_s=at, kind="gps_jump", dx_m=size * __import__("math").cos(angle),
-                          dy_m=size * __import__("math").sin(angle), duration_s=duration)
-        s = _run(folder, Scenario(gps=GpsSpec(model="rtk_fixed"), imu=ImuSpec(compass_offset_deg=7.0),
-                                  faults=[fault]), case)
-        holds += sum(e["kind"] == "hold" for e in s["events"])
-        for w in s["waypoints"]:
-            if not w["measured"]:
-                continue
-            total += 1
-            if {"gps_inconsistent", "gps_operator_shift", "low_accuracy"} & set(w["flags"]):
-                flagged += 1
-            else:
-                worst = max(worst, w["park_error_true_m"])
-    print(f"\nRTK-fixed GPS steps of 1–2 m lasting 5–60 s at random times ({cases} runs of six plots): "
-          f"{total} measurements, {flagged} flagged, {holds} holds; largest true error of an unflagged "
-          f"measurement {worst * 100:.1f} cm (aim ≤ 10 cm)")
+def case(folder: Path, grade: str, condition: str, seeds) -> str:
+    summaries = [_run(folder, scenario_of(grade, condition), seed) for seed in seeds]
+    holds = [h for s in summaries for h in s["holds"]]
+    longest = max((h["end_s"] if h["end_s"] is not None else s["sim_time_s"]) - h["start_s"]
+                  for s in summaries for h in s["holds"]) if holds else 0.0
+    parks = [w["park_error_true_m"] * 100 for s in summaries for w in s["waypoints"]
+             if w["arrived"] and w["park_error_true_m"] is not None]
+    inside = [w["inside_radius95"] for s in summaries for w in s["waypoints"] if w.get("inside_radius95") is not None]
+    measured = [w for s in summaries for w in s["waypoints"] if w["measured"]]
+    misleading = [w for w in measured if w["radius95_m"] is not None and not PLACE_FLAGS & set(w["flags"])
+                  and w["park_error_true_m"] > 3.0 * w["radius95_m"]]
+    flagged = sum(bool(PLACE_FLAGS & set(w["flags"])) for w in measured)
+    radius = statistics.median(w["radius95_m"] for w in measured if w["radius95_m"] is not None) if measured else math.nan
+    outcomes = ",".join(sorted({s["outcome"] for s in summaries}))
+    return (f"{grade:10s} {condition:7s} {statistics.mean(inconsistent_s(s) for s in summaries):7.1f} "
+            f"{len(holds) / len(summaries):5.1f} {longest:7.1f} "
+            f"{statistics.mean(s['estimator']['heading_rmse_deg'] for s in summaries):7.2f} "
+            f"{_pct(parks, 0.95):8.1f} {radius * 100:8.1f} {statistics.mean(inside) if inside else math.nan:7.1%} "
+            f"{flagged:3d}/{len(measured):<3d} {len(misleading):5d}  {outcomes}")
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--grades", default=",".join(GRADES))
+    parser.add_argument("--conditions", default=",".join(CONDITIONS))
+    args = parser.parse_args()
+    seeds = range(1, args.seeds + 1)
+    print(f"six plots, {args.seeds} seed(s) per case, ±7° compass offset; hold limit = "
+          f"{load_robot().localisation.inconsistent_hold_s:.0f} s + 5 s")
+    print(f"{'grade':10s} {'case':7s} {'incons s':>7s} {'holds':>5s} {'longest':>7s} {'head°':>7s} "
+          f"{'park p95cm':>8s} {'r95 cm':>8s} {'inside':>7s} {'flagged':>7s} {'>3×r':>5s}  outcomes")
     with tempfile.TemporaryDirectory() as folder:
-        grades(Path(folder))
-        steps(Path(folder))
+        for grade in args.grades.split(","):
+            for condition in args.conditions.split(","):
+                print(case(Path(folder), grade, condition, seeds), flush=True)
 
 
 if __name__ == "__main__":

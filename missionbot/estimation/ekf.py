@@ -45,7 +45,6 @@ class PoseEstimator(MotionModel):
         self._level = HealthLevel()
         self._last_course: tuple[float, float] | None = None  # (t, ENU course) of the last usable course
         self._last_fix_t: float | None = None
-        self._previous_innovation: np.ndarray | None = None  # of the last fix, whatever became of it
         self._last_accepted_quality: FixQuality | None = None
         self._gps_error: GpsErrorModel | None = None
         self._fix_sigma = float("inf")
@@ -54,6 +53,7 @@ class PoseEstimator(MotionModel):
         self._q = np.zeros(N)
         self._bias_rows = np.array([IBX, IBY])
         self.step_test = policy.StepTest()
+        self.reference = policy.StepReference()
         self.fix_step_m = 0.0  # 1σ per axis of how far one fix moves the position estimate
         self.shift_doubt_m = 0.0  # a GPS shift taken on trust (deadline, operator): nothing shows it was right
 
@@ -158,6 +158,7 @@ class PoseEstimator(MotionModel):
             self.shift_doubt_m = 0.0  # a new solution: evidence independent of the one taken on trust
             restart_bias(self.kf, model)
             self.step_test.reset()
+            self.reference.reset()
         x = self.kf.x
         H, hx = position_rows(x, self.cfg.lever_arm)
         white_var = model.white_sigma ** 2
@@ -176,12 +177,13 @@ class PoseEstimator(MotionModel):
         self.fix_step_m = math.sqrt(max(0.0, float(np.trace(PHt @ np.linalg.solve(S, PHt.T))) / 2.0))
         # the speed's own uncertainty over the interval: with no odometry a step may be the motion
         motion_var = float(self.kf.P[IV, IV]) * max(interval, 0.05) ** 2
-        abrupt = policy.abrupt(innovation, self._previous_innovation, white_var, motion_var)
-        self._previous_innovation = innovation.copy()
+        spread_var = float(np.trace(S - R)) / 2.0  # of the antenna position the filter expects
+        abrupt = self.reference.departs(innovation, white_var, spread_var, motion_var)
         gated = policy.mahalanobis2(innovation, S) <= policy.CHI2_2DOF_999
-        stepped = gated and self.step_test.update(policy.whiten(innovation, S))
+        stepped = abrupt or (gated and self.step_test.update(policy.whiten(innovation, S)))
         if gated and not stepped:
             self._update(z, H, hx, R)
+            self.reference.accepted(innovation, float(np.trace(H @ self.kf.P @ H.T)) / 2.0)
             self._last_accepted_quality = fix.quality
             self.gps_integrity.accepted(fix.t)
             self._last_gps_t = fix.t
@@ -223,6 +225,7 @@ class PoseEstimator(MotionModel):
         _, hx = position_rows(self.kf.x, self.cfg.lever_arm)
         self._update(z, H, hx, R)
         self.step_test.reset()
+        self.reference.reset()
         self.health.lockouts_recovered += 1
         self.health.gps_accepted += 1
         self.events.append(Event(fix.t, "gps_lockout_recovered", f"GPS disagreed by {float(np.hypot(*nu)):.2f} m "
@@ -238,7 +241,7 @@ class PoseEstimator(MotionModel):
         self.kf.x[IY, 0] += shift[1]
         self.kf.P[IX, IX] += sigma ** 2
         self.kf.P[IY, IY] += sigma ** 2
-        self._previous_innovation = None
+        self.reference.reset()
         self.step_test.reset()
         self._last_gps_t = t
         self.health.shifts_accepted += 1

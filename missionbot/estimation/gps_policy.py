@@ -12,7 +12,7 @@ import numpy as np
 CHI2_2DOF_999 = 13.82  # the gate: 99.9 % of a consistent filter's fixes pass it
 CUSUM_ALLOWANCE = 2.0  # σ of mean shift the test lets pass per fix (a receiver noisier than it says stays below)
 CUSUM_THRESHOLD = 8.0  # σ accumulated beyond the allowance: a step (~3 fixes of a 5σ step)
-ABRUPT_SIGMAS = 5.0  # fix-to-fix change of the innovation, in its own σ, that no drift makes
+ABRUPT_SIGMAS = 4.5  # change of the innovation from its recent mean, in its own σ, that no drift makes
 LOCKOUT_S = 1.5  # rejected this long without being a step: the filter, not the GPS, is off
 
 
@@ -43,13 +43,35 @@ class StepTest:
         self.g[:] = 0.0
 
 
-def abrupt(innovation: np.ndarray, previous: np.ndarray | None, white_var: float, motion_var: float) -> bool:
-    """Did the innovation change from the previous fix more than two fixes' white noise and the
-    motion's own uncertainty between them allow? (A step does; slow drift does not.)"""
-    if previous is None:
-        return True
-    change = (innovation - previous).reshape(-1)
-    return float(change @ change) > ABRUPT_SIGMAS ** 2 * (2.0 * white_var + motion_var + 1e-6)
+class StepReference:
+    """What the innovations of the accepted fixes have lately been (a running mean), and how
+    uncertain the fused position was then. A fix whose innovation departs from it by more than
+    the white noise, the dead reckoning's growth since and the GPS error's own random walk since
+    allow is a step — however large the receiver's slow error may be (a DGPS that jumps 1 m in
+    0.2 s has not wandered there). Frozen while fixes are rejected, so a step stays a step; its
+    allowance grows with the time since, so drift and wander never become one."""
+
+    def __init__(self, weight: float = 0.3):
+        self.weight = weight
+        self.mean: np.ndarray | None = None
+        self.n = 0
+        self.spread_var = 0.0  # of the fused antenna position (position + GPS error) just after its last fix
+
+    def departs(self, innovation: np.ndarray, white_var: float, spread_var: float, motion_var: float) -> bool:
+        if self.mean is None:
+            return False
+        change = (innovation - self.mean).reshape(-1)
+        allowance = white_var * (1.0 + self.weight) + max(0.0, spread_var - self.spread_var) + motion_var + 1e-6
+        return float(change @ change) > ABRUPT_SIGMAS ** 2 * allowance
+
+    def accepted(self, innovation: np.ndarray, spread_var: float) -> None:
+        self.mean = innovation.copy() if self.mean is None else \
+            (1.0 - self.weight) * self.mean + self.weight * innovation
+        self.n += 1
+        self.spread_var = spread_var
+
+    def reset(self) -> None:
+        self.mean, self.n = None, 0
 
 
 def sigma_floor(value: float) -> float:

@@ -54,7 +54,8 @@ class SimGps:
         self.rng = rng
         self.antenna = antenna_xy
         self.start_utc = start_utc or datetime.datetime(2026, 6, 1, 10, 0, 0, tzinfo=datetime.timezone.utc)
-        self.wander = [0.0, 0.0]
+        # a receiver that has been on a while: its slow error is anywhere in its distribution
+        self.wander = [self.rng.gauss(0.0, self.model.wander_sigma) for _ in range(2)]
         self.offset = [0.0, 0.0]  # injected jump
         self.dropout_until = -1.0
         self.corruption_rate = 0.0
