@@ -271,8 +271,10 @@ class PoseEstimator(MotionModel):
 
     def settle_resolution(self, window_s: float = 1.0, rate_hz: float = 5.0) -> float:
         """The smallest parking tolerance the estimate can hold still to over a settle window:
-        what the fixes of the window move it by (95 %, 2-D), nothing where the GPS is precise."""
-        return CIRCULAR_95 * self.fix_step_m * math.sqrt(window_s * rate_hz)
+        what the fixes of the window move it by (95 %, 2-D), and a tenth of the 95 % radius (the
+        slow error the fixes bring in while the robot drives its last metres): nothing where the
+        GPS is precise, a decimetre with DGPS, a few with standalone."""
+        return max(CIRCULAR_95 * self.fix_step_m * math.sqrt(window_s * rate_hz), 0.1 * self.radius95())
 
     def update_course(self, velocity: GpsVelocity) -> None:
         if not self.initialised or velocity.course is None:
