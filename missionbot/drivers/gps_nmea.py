@@ -41,6 +41,37 @@ def open_port(device: str, baudrate: int = 115200) -> serial.SerialBase:
     return serial.serial_for_url(device, baudrate=baudrate, timeout=0)
 
 
+class ReceiverClock:
+    """Receiver UTC (time of day) onto the loop clock. The offset (arrival − fix time) is learnt as
+    the least seen over a sliding window: the least-delayed fixes tell the clocks' relation, and
+    a serial stall only makes offsets larger, so fixes that waited are known to be old by how long
+    they waited — never re-based to look fresh. Midnight is unwrapped; a true jump of the clocks is
+    learnt when the whole window agrees on it (a jump back at once: it is a smaller offset)."""
+
+    def __init__(self, window_s: float = 20.0):
+        self.window_s = window_s
+        self._offsets: collections.deque = collections.deque()  # (arrival, offset), offsets increasing
+        self._day = 0.0  # days of receiver time elapsed (midnight rollovers)
+        self._last_seconds: float | None = None
+
+    @property
+    def offset(self) -> float | None:
+        return self._offsets[0][1] if self._offsets else None
+
+    def fix_time(self, seconds_of_day: float, now: float) -> float:
+        if self._last_seconds is not None and seconds_of_day < self._last_seconds - 43200.0:
+            self._day += 86400.0  # past midnight
+        self._last_seconds = seconds_of_day
+        offset = now - (seconds_of_day + self._day)
+        window = self._offsets
+        while window and window[-1][1] >= offset:  # a monotone deque: the running minimum
+            window.pop()
+        window.append((now, offset))
+        while window[0][0] < now - self.window_s:
+            window.popleft()
+        return min(now, seconds_of_day + self._day + window[0][1])
+
+
 @dataclass
 class GpsHealth:
     last_fix_t: float | None = None
@@ -57,7 +88,7 @@ class GpsReceiver:
         self.parser = NmeaParser(self.counts, allow_missing_checksum=allow_missing_checksum, max_hdop=max_hdop)
         self.health = GpsHealth()
         self.read_errors = 0
-        self._clock_offset: float | None = None  # loop time − receiver UTC, least seen (least latency)
+        self.clock = ReceiverClock()
 
     def _read(self) -> bytes:
         try:
@@ -99,16 +130,12 @@ class GpsReceiver:
                       fix_sigma(p.quality, p.hdop))
 
     def _fix_time(self, utc: str, now: float) -> float:
-        """The loop time the fix was taken: receiver UTC mapped onto the loop clock by the
-        smallest offset seen, so a fix read late (serial, tick phase) is known to be old."""
+        """The loop time the fix was taken, from the receiver's own clock (``ReceiverClock``)."""
         try:
             seconds = int(utc[0:2]) * 3600 + int(utc[2:4]) * 60 + float(utc[4:])
         except (ValueError, IndexError):
             return now
-        offset = now - seconds
-        if self._clock_offset is None or offset < self._clock_offset or offset - self._clock_offset > 1.0:
-            self._clock_offset = offset  # first fix, less latency, or the clocks jumped (midnight, restart)
-        return min(now, seconds + self._clock_offset)
+        return self.clock.fix_time(seconds, now)
 
     @property
     def rejected(self) -> int:
