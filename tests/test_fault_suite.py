@@ -296,3 +296,23 @@ def test_gps_step_stays(tmp_path):
     assert 60.0 <= hold["end_s"] - hold["start_s"] <= 65.0
     assert all(h["end_s"] - h["start_s"] <= 65.0 for h in summary["holds"])
     assert not _unflagged_misplaced(summary)
+
+
+def test_gps_high_hdop(tmp_path):
+    """DGPS at HDOP 4: white noise declares no step (the step test scales with the fix's σ), no
+    hold; the plots are measured, each flagged low_accuracy by a 95 % radius that holds the truth."""
+    summary = run_scenario(tmp_path, "gps-high-hdop", max_sim_s=400.0)
+    assert summary["outcome"] == "completed" and not summary["holds"]
+    assert "gps_inconsistent" not in _kinds(summary)
+    for w in summary["waypoints"]:
+        assert w["measured"] and "low_accuracy" in w["flags"]
+        assert w["park_error_true_m"] <= w["radius95_m"] + w["park_error_est_m"]
+
+
+def test_wheel_scale_error(tmp_path):
+    """Wheels slipping 5 % with DGPS: never inconsistent, never locked out, no hold."""
+    summary = run_scenario(tmp_path, "wheel-scale-error", max_sim_s=400.0)
+    assert summary["outcome"] == "completed" and not summary["holds"]
+    assert "gps_inconsistent" not in _kinds(summary)
+    assert summary["estimator"]["gps_rejected"] <= 0.02 * summary["estimator"]["gps_accepted"]
+    assert all(w["measured"] and w["inside_radius95"] >= 0.9 for w in summary["waypoints"])

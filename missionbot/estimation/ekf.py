@@ -158,10 +158,10 @@ class PoseEstimator(MotionModel):
             self.shift_doubt_m = 0.0  # a new solution: evidence independent of the one taken on trust
             restart_bias(self.kf, model)
             self.step_test.reset()
-            self.reference.reset()
+            self.reference.reset(noise=True)
         x = self.kf.x
         H, hx = position_rows(x, self.cfg.lever_arm)
-        white_var = model.white_sigma ** 2
+        white_var = self.reference.white_var(model.white_sigma ** 2)  # what it claims, or what it shows
         R = np.eye(2) * white_var
         z = np.array([[fix.x], [fix.y]])
         lag = self.t - fix.t
@@ -183,7 +183,7 @@ class PoseEstimator(MotionModel):
         stepped = abrupt or (gated and self.step_test.update(policy.whiten(innovation, S)))
         if gated and not stepped:
             self._update(z, H, hx, R)
-            self.reference.accepted(innovation, float(np.trace(H @ self.kf.P @ H.T)) / 2.0)
+            self.reference.accepted(innovation, float(np.trace(H @ self.kf.P @ H.T)) / 2.0, spread_var)
             self._last_accepted_quality = fix.quality
             self.gps_integrity.accepted(fix.t)
             self._last_gps_t = fix.t

@@ -51,27 +51,41 @@ class StepReference:
     0.2 s has not wandered there). Frozen while fixes are rejected, so a step stays a step; its
     allowance grows with the time since, so drift and wander never become one."""
 
-    def __init__(self, weight: float = 0.3):
-        self.weight = weight
+    def __init__(self, weight: float = 0.3, noise_weight: float = 0.03):
+        self.weight, self.noise_weight = weight, noise_weight
         self.mean: np.ndarray | None = None
         self.n = 0
+        # what the receiver's fix-to-fix noise is seen to be, per axis: a receiver noisier than its
+        # HDOP says must not make its own noise look like steps (nor be gated as if it were one)
+        self.noise_var: float | None = None
         self.spread_var = 0.0  # of the fused antenna position (position + GPS error) just after its last fix
 
     def departs(self, innovation: np.ndarray, white_var: float, spread_var: float, motion_var: float) -> bool:
         if self.mean is None:
             return False
         change = (innovation - self.mean).reshape(-1)
+        white_var = max(white_var, self.noise_var or 0.0)
         allowance = white_var * (1.0 + self.weight) + max(0.0, spread_var - self.spread_var) + motion_var + 1e-6
         return float(change @ change) > ABRUPT_SIGMAS ** 2 * allowance
 
-    def accepted(self, innovation: np.ndarray, spread_var: float) -> None:
+    def accepted(self, innovation: np.ndarray, spread_var: float, prior_spread_var: float) -> None:
+        if self.mean is not None:  # the spread about the recent mean, less what the filter itself expects
+            change = (innovation - self.mean).reshape(-1)
+            seen = max(0.0, float(change @ change) / 2.0 / (1.0 + self.weight) - max(0.0, prior_spread_var - self.spread_var))
+            self.noise_var = seen if self.noise_var is None else \
+                (1.0 - self.noise_weight) * self.noise_var + self.noise_weight * seen
         self.mean = innovation.copy() if self.mean is None else \
             (1.0 - self.weight) * self.mean + self.weight * innovation
         self.n += 1
         self.spread_var = spread_var
 
-    def reset(self) -> None:
+    def reset(self, noise: bool = False) -> None:
         self.mean, self.n = None, 0
+        if noise:
+            self.noise_var = None
+
+    def white_var(self, claimed: float) -> float:
+        return max(claimed, self.noise_var or 0.0)
 
 
 def sigma_floor(value: float) -> float:

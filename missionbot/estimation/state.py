@@ -39,7 +39,7 @@ class EstimatorConfig:
     offset_walk: float = math.radians(0.01)  # per √s: the offset is a property of the robot
     offset_prior: float = math.radians(4.0)  # σ of each coefficient before learning
     learn_compass_offset: bool = True  # False: trust the compass as it reads (offsets stay at 0)
-    scale_prior: float = 0.06  # σ of the odometry's speed and turn-rate scale before learning
+    scale_prior: float = 0.03  # σ of the odometry's speed and turn-rate scale before learning (slip of a few %)
     scale_walk: float = 1e-4  # per √m driven: the soil changes along the field
     course_sigma_floor: float = math.radians(2.0)
     course_min_speed: float = 0.4  # m/s

@@ -124,7 +124,7 @@ class Executive:
             # Y accepts the GPS in any hold (or pause) where localisation is inconsistent
             if self.accept_gps_hook(now):
                 self._event(now, "operator_accepted_gps", "Y: the operator accepted the GPS solution")
-                self.runner.operator_shift = True
+                self.runner.mark_operator_shift()
                 self._gps_accepted(now, inputs, Resolution.GPS_ACCEPTED_BY_OPERATOR)
         if self._ack_until is not None:
             if now > self._ack_until:

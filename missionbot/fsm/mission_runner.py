@@ -114,6 +114,7 @@ class MissionRunner:
         paused from); the chamber state is not known. What earlier runs did is carried over."""
         self.index, self.task_index, self.attempt = p.waypoint_index, p.task_index, p.attempt
         self.measure_done_s = p.measure_done_s
+        self.operator_shift = p.operator_shift
         for result in self.results[:self.index]:
             result.arrived = True
         earlier_results(self.results, self.journal.measurements_of_runs(
@@ -127,18 +128,28 @@ class MissionRunner:
         if interrupted is not None:  # killed while measuring: closed now, at the time it had measured
             measurement_id, self.measure_done_s = interrupted
             with self.journal.transaction():
-                self.journal.close_measurement(measurement_id, None, self.measure_done_s, "interrupted", "unknown")
+                self.journal.close_crashed(measurement_id, self.measure_done_s)
                 self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart")))
         self.machine.machine.set_state(m.PAUSED)
         self.pause_reason = "restart"
 
     def _commit(self, phase: str, cause: str) -> None:
         """Write progress first, then move the machine: a kill between the two resumes at ``phase``."""
+        self._save_progress(phase)
+        self.transitions.append(Transition(self.now, "mission", self.state, phase, cause))
+
+    def _save_progress(self, phase: str) -> None:
         self.journal.save_progress(Progress(
             self.mission.name, self.run_id, self.index, self.waypoint.id if self.index < len(self.mission.waypoints)
             else None, phase, self.task_index, self.attempt, self.chamber.state, self.measure_done_s,
-            self.paused_phase if phase in (m.PAUSED, m.RESUMING) else None))
-        self.transitions.append(Transition(self.now, "mission", self.state, phase, cause))
+            self.paused_phase if phase in (m.PAUSED, m.RESUMING) else None, self.operator_shift))
+
+    def mark_operator_shift(self) -> None:
+        """The operator accepted a GPS step: every later plot says so, across a restart too (the
+        progress row is written again at once)."""
+        self.operator_shift = True
+        if self.state not in (m.READY, m.DONE, m.ABORTED, m.FAILED):
+            self._save_progress(self.state)
 
     def _fire(self, trigger: str, dest: str, cause: str) -> None:
         self._commit(dest, cause)
@@ -202,17 +213,21 @@ class MissionRunner:
             return
         if self.state != m.RESUMING:
             self.paused_phase = self.state
+        self.pause_reason = reason
         if self.state == m.MEASURE and self.measurement_id is not None:
             self.measure_done_s = self.behaviour.done_s
             flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
-            with self.journal.transaction():
+            with self.journal.transaction():  # the record's close and the pause: one commit
                 self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
                 self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags))
+                self._commit(m.PAUSED, reason)
             self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
             self._close_span(now)
             self.measurement_id = None
-        self.pause_reason = reason
-        self._fire("pause", m.PAUSED, reason)
+            self.machine.fire("pause")
+            logger.info("mission: %s (%s)", self.state, reason)
+        else:
+            self._fire("pause", m.PAUSED, reason)
         self.behaviour = None
         if self.chamber.state != "up":
             self._move_chamber(now, down=False)  # before anything may move
@@ -435,8 +450,9 @@ class MissionRunner:
             if phase in (m.LOWER, m.MEASURE):
                 # back to the plot, then the measurement starts over from lowering the chamber
                 # (its time carried over when the mission's rule is 'continue')
+                # (the lowering this measurement belongs to: the last one before it, not the first)
                 self._resume_task = next(
-                    (i for i, t in enumerate(self.waypoint.tasks[:self.task_index + 1]) if t.kind == "lower_chamber"),
+                    (i for i in range(self.task_index, -1, -1) if self.waypoint.tasks[i].kind == "lower_chamber"),
                     self.task_index)
             self._fire("resume_navigate", m.NAVIGATE, f"resume after {self.pause_reason}")
             self._begin_navigate(now, pose)

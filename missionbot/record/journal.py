@@ -31,7 +31,7 @@ CREATE TABLE IF NOT EXISTS samples (
 CREATE INDEX IF NOT EXISTS samples_of ON samples (measurement_id);
 """
 # columns added after the first release: added to an older journal when it is opened
-PROGRESS_COLUMNS = {"paused_from": "TEXT"}
+PROGRESS_COLUMNS = {"paused_from": "TEXT", "operator_shift": "INTEGER NOT NULL DEFAULT 0"}
 FLUX_COLUMNS = {"closure_t": "REAL", "gas": "TEXT", "flux": "REAL", "flux_se": "REAL", "flux_method": "TEXT",
                 "flux_n": "INTEGER", "flux_r": "REAL", "flags": "TEXT", "true_flux": "REAL"}
 
@@ -65,6 +65,7 @@ class Progress:
     chamber: str  # up | down | unknown
     measure_done_s: float = 0.0
     paused_from: str | None = None  # the phase a pause (or a resume under way) interrupted
+    operator_shift: bool = False  # the operator moved the estimate onto a GPS step: later plots say so
 
 
 class Journal:
@@ -96,21 +97,22 @@ class Journal:
     # -- progress -----------------------------------------------------------------------------
     def load_progress(self, mission: str) -> Progress | None:
         row = self.db.execute("SELECT mission, run_id, waypoint_index, waypoint_id, phase, task_index, attempt, "
-                              "chamber, measure_done_s, paused_from FROM progress WHERE mission = ?",
+                              "chamber, measure_done_s, paused_from, operator_shift FROM progress WHERE mission = ?",
                               (mission,)).fetchone()
-        return Progress(*row) if row else None
+        return Progress(*row[:-1], bool(row[-1])) if row else None
 
     def save_progress(self, p: Progress) -> None:
         self.db.execute(
             "INSERT INTO progress (mission, run_id, waypoint_index, waypoint_id, phase, task_index, attempt, chamber, "
-            "measure_done_s, paused_from, updated_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
+            "measure_done_s, paused_from, operator_shift, updated_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
             "ON CONFLICT(mission) DO UPDATE SET "
             "run_id = excluded.run_id, waypoint_index = excluded.waypoint_index, waypoint_id = excluded.waypoint_id, "
             "phase = excluded.phase, task_index = excluded.task_index, attempt = excluded.attempt, "
             "chamber = excluded.chamber, measure_done_s = excluded.measure_done_s, "
-            "paused_from = excluded.paused_from, updated_utc = excluded.updated_utc",
+            "paused_from = excluded.paused_from, operator_shift = excluded.operator_shift, "
+            "updated_utc = excluded.updated_utc",
             (p.mission, p.run_id, p.waypoint_index, p.waypoint_id, p.phase, p.task_index, p.attempt, p.chamber,
-             p.measure_done_s, p.paused_from, utc_now()))
+             p.measure_done_s, p.paused_from, int(p.operator_shift), utc_now()))
 
     def clear_progress(self, mission: str) -> None:
         self.db.execute("DELETE FROM progress WHERE mission = ?", (mission,))
@@ -149,6 +151,12 @@ class Journal:
         row = self.db.execute("SELECT id, measured_s FROM measurements WHERE mission = ? AND waypoint_id = ? "
                               "AND status = 'started' ORDER BY id DESC LIMIT 1", (mission, waypoint_id)).fetchone()
         return (row[0], row[1] or 0.0) if row else None
+
+    def close_crashed(self, measurement_id: int, measured_s: float) -> None:
+        """A measurement a crash left open: closed at its start plus the time it had measured."""
+        self.db.execute("UPDATE measurements SET end_t = start_t + ?, end_utc = ?, measured_s = ?, "
+                        "status = 'interrupted', chamber = 'unknown' WHERE id = ?",
+                        (measured_s, utc_now(), measured_s, measurement_id))
 
     def measured_so_far(self, measurement_id: int, measured_s: float) -> None:
         self.db.execute("UPDATE measurements SET measured_s = ? WHERE id = ?", (measured_s, measurement_id))
