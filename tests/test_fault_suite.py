@@ -285,10 +285,14 @@ def test_gps_step_accepted(tmp_path):
     assert not _unflagged_misplaced(summary)
 
 
-def test_gps_step_stays(tmp_path):
+def test_gps_step_stays(tmp_path, monkeypatch):
     """A step that stays and no operator: held for the robot's inconsistent_hold_s (60 s), then
-    the GPS solution is accepted at the deadline and the mission completes."""
-    summary = run_scenario(tmp_path, "gps-step-stays", max_sim_s=400.0)
+    the GPS solution is accepted at the deadline and the mission completes (the README's line)."""
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "s.json"
+    line = "run missions/demo.yaml --scenario scenarios/gps-step-stays.yaml --no-record"
+    assert main(line.split() + ["--db", str(tmp_path / "j.db"), "--summary", str(out)]) == 0
+    summary = json.loads(out.read_text())
     assert summary["outcome"] == "completed"
     assert all(w["measured"] for w in summary["waypoints"])
     hold = summary["holds"][0]

@@ -183,7 +183,9 @@ class PoseEstimator(MotionModel):
         stepped = abrupt or (gated and self.step_test.update(policy.whiten(innovation, S)))
         if gated and not stepped:
             self._update(z, H, hx, R)
-            self.reference.accepted(innovation, float(np.trace(H @ self.kf.P @ H.T)) / 2.0, spread_var)
+            _, hx_after = position_rows(self.kf.x, self.cfg.lever_arm)  # what the estimate left of this fix
+            self.reference.accepted(z - hx_after, float(np.trace(H @ self.kf.P @ H.T)) / 2.0, spread_var,
+                                    innovation)
             self._last_accepted_quality = fix.quality
             self.gps_integrity.accepted(fix.t)
             self._last_gps_t = fix.t

@@ -68,14 +68,17 @@ class StepReference:
         allowance = white_var * (1.0 + self.weight) + max(0.0, spread_var - self.spread_var) + motion_var + 1e-6
         return float(change @ change) > ABRUPT_SIGMAS ** 2 * allowance
 
-    def accepted(self, innovation: np.ndarray, spread_var: float, prior_spread_var: float) -> None:
+    def accepted(self, residual: np.ndarray, spread_var: float, prior_spread_var: float,
+                 innovation: np.ndarray) -> None:
+        """A fix was fused: ``residual`` is what the estimate left of it (z − h(x⁺)), the
+        reference the next fix is compared with; its ``innovation`` tells the receiver's noise."""
         if self.mean is not None:  # the spread about the recent mean, less what the filter itself expects
             change = (innovation - self.mean).reshape(-1)
             seen = max(0.0, float(change @ change) / 2.0 / (1.0 + self.weight) - max(0.0, prior_spread_var - self.spread_var))
             self.noise_var = seen if self.noise_var is None else \
                 (1.0 - self.noise_weight) * self.noise_var + self.noise_weight * seen
-        self.mean = innovation.copy() if self.mean is None else \
-            (1.0 - self.weight) * self.mean + self.weight * innovation
+        self.mean = residual.copy() if self.mean is None else \
+            (1.0 - self.weight) * self.mean + self.weight * residual
         self.n += 1
         self.spread_var = spread_var
 
