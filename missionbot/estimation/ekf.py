@@ -182,6 +182,7 @@ class PoseEstimator(MotionModel):
         gated = policy.mahalanobis2(innovation, S) <= policy.CHI2_2DOF_999
         stepped = abrupt or (gated and self.step_test.update(policy.whiten(innovation, S)))
         if gated and not stepped:
+            self._absorbing_a_step(fix.t, innovation)
             self._update(z, H, hx, R)
             _, hx_after = position_rows(self.kf.x, self.cfg.lever_arm)  # what the estimate left of this fix
             self.reference.accepted(z - hx_after, float(np.trace(H @ self.kf.P @ H.T)) / 2.0, spread_var,
@@ -193,6 +194,19 @@ class PoseEstimator(MotionModel):
             return True
         self.health.gps_rejected += 1
         return self._consider_shift(fix, innovation, abrupt, z, H, R)
+
+    def _absorbing_a_step(self, t: float, innovation: np.ndarray) -> None:
+        """A fix that passes while a step is pending, still showing most of the step, is not the
+        GPS coming back: the filter has merely forgotten enough (its GPS error grew) to take it.
+        Taken, but on trust: the 95 % radius covers the step as after an accepted shift."""
+        shift = self.gps_integrity.pending_shift
+        if shift is None:
+            return
+        size = float(np.hypot(*shift))
+        if float(np.hypot(*innovation[:, 0])) > 0.5 * size:
+            self.shift_doubt_m = max(self.shift_doubt_m, size)
+            self.events.append(Event(t, "gps_step_absorbed", f"a GPS step of {size:.2f} m taken in by the filter "
+                                     "(its GPS error grew to allow it): the 95 % radius covers it"))
 
     def _consider_shift(self, fix: GpsFix, innovation: np.ndarray, abrupt: bool, z, H, R) -> bool:
         """Rejected fixes that agree with each other: after a fix-quality change (RTK lost or
