@@ -195,6 +195,9 @@ class PoseEstimator(MotionModel):
         self.health.gps_rejected += 1
         return self._consider_shift(fix, innovation, abrupt, z, H, R)
 
+    def _white_sigma(self) -> float:
+        return self._gps_error.white_sigma if self._gps_error is not None else 0.0
+
     def _absorbing_a_step(self, t: float, innovation: np.ndarray) -> None:
         """A fix that passes while a step is pending, still showing most of the step, is not the
         GPS coming back: the filter has merely forgotten enough (its GPS error grew) to take it.
@@ -204,7 +207,7 @@ class PoseEstimator(MotionModel):
             return
         size = float(np.hypot(*shift))
         if float(np.hypot(*innovation[:, 0])) > 0.5 * size:
-            self.shift_doubt_m = max(self.shift_doubt_m, size)
+            self.shift_doubt_m = max(self.shift_doubt_m, size + CIRCULAR_95 * self._white_sigma())
             self.events.append(Event(t, "gps_step_absorbed", f"a GPS step of {size:.2f} m taken in by the filter "
                                      "(its GPS error grew to allow it): the 95 % radius covers it"))
 
@@ -274,7 +277,8 @@ class PoseEstimator(MotionModel):
                           "accepted at the hold's deadline")
         # the estimate is where the GPS says, but which of the two was right is not known: the
         # 95 % radius covers the shift until a new solution (a fix-quality change) removes the doubt
-        self.shift_doubt_m = max(self.shift_doubt_m, float(np.hypot(*shift)))
+        # (the step's size is known to the fixes' own precision: the doubt covers that too)
+        self.shift_doubt_m = max(self.shift_doubt_m, float(np.hypot(*shift)) + CIRCULAR_95 * self._white_sigma())
         return True
 
     def radius95(self, forward: float = 0.0, left: float = 0.0) -> float:
