@@ -22,6 +22,7 @@ from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
+from .plot_integrity import PlotIntegrity
 from .results import WaypointResult, earlier_results
 
 logger = logging.getLogger(__name__)
@@ -81,9 +82,7 @@ class MissionRunner:
         self.radius95_of = None
         self.settle_resolution_of = None  # the estimator's: the least tolerance its estimate holds still to
         self.measure_point: tuple[float, float] = (0.0, 0.0)
-        self._parked_samples: dict[int, list[int]] = {}  # waypoint → [inside, all] (simulation)
-        self._next_parked_sample = 0.0
-        self.measured_spans: list[tuple[int, int, float, float | None]] = []  # (waypoint, record, start, end)
+        self.plots = PlotIntegrity(self.results, journal)
         self.now = 0.0
         if progress is not None:
             self._restore(progress)
@@ -159,39 +158,7 @@ class MissionRunner:
     def flag_measured_since(self, since: float, flag: str) -> list[str]:
         """Every measurement of this run under way at or after ``since`` gets ``flag`` (record and
         summary); the one under way now keeps it too. Returns the waypoints flagged."""
-        flagged = []
-        for index, record, _start, end in self.measured_spans:
-            if end is None or end >= since:
-                if end is None and record == self.measurement_id:
-                    self.measure_flags.add(flag)
-                else:
-                    self.journal.add_flags(record, (flag,))
-                result = self.results[index]
-                result.flags = sorted(set(result.flags) | {flag})
-                flagged.append(result.id)
-        return sorted(set(flagged))
-
-    def _point(self, pose: Pose) -> tuple[float, float]:
-        forward, left = self.measure_point
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        return pose.x + c * forward - s * left, pose.y + s * forward + c * left
-
-    def _sample_parked(self, now: float, pose: Pose | None) -> None:
-        """Simulation: is the estimate's true error (at the measured point) inside the radius the
-        estimator reports now? Twice a second while parked at a waypoint."""
-        if self.truth is None or self.radius95_of is None or pose is None or now < self._next_parked_sample:
-            return
-        self._next_parked_sample = now + 0.5
-        (ex, ey), (tx, ty) = self._point(pose), self._point(self.truth())
-        inside = math.hypot(ex - tx, ey - ty) <= self.radius95_of(*self.measure_point)
-        counts = self._parked_samples.setdefault(self.index, [0, 0])
-        counts[0] += int(inside)
-        counts[1] += 1
-        self.results[self.index].inside_radius95 = counts[0] / counts[1]
-
-    def _close_span(self, now: float) -> None:
-        self.measured_spans = [(i, r, start, now if r == self.measurement_id and end is None else end)
-                               for i, r, start, end in self.measured_spans]
+        return self.plots.flag_since(since, flag, self.measurement_id, self.measure_flags)
 
     # -- lifecycle -----------------------------------------------------------------------------
     def start(self, now: float, pose: Pose) -> None:
@@ -222,7 +189,7 @@ class MissionRunner:
                 self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags))
                 self._commit(m.PAUSED, reason)
             self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
-            self._close_span(now)
+            self.plots.closed(self.measurement_id, now)
             self.measurement_id = None
             self.machine.fire("pause")
             logger.info("mission: %s (%s)", self.state, reason)
@@ -280,7 +247,8 @@ class MissionRunner:
                 self._motion_failed(now, pose)
             return out.command if out.status is Status.RUNNING else DriveCommand.stop()
         if state in (m.LOWER, m.MEASURE, m.RAISE, m.WAIT):
-            self._sample_parked(now, pose)
+            if self.truth is not None and self.radius95_of is not None:
+                self.plots.sample_parked(now, self.index, pose, self.truth, self.radius95_of, self.measure_point)
         if state in (m.LOWER, m.MEASURE) and not self.localisation_consistent:
             self.measure_flags.add("gps_inconsistent")  # under way: kept, and flagged
         if state in (m.LOWER, m.RAISE):
@@ -326,7 +294,7 @@ class MissionRunner:
         with self.journal.transaction():
             self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
             self.journal.set_flux(self.measurement_id, fields)
-            self._close_span(now)
+            self.plots.closed(self.measurement_id, now)
             self.measurement_id = None
             self.measure_done_s = 0.0
             wp_result.measured = True
@@ -409,7 +377,7 @@ class MissionRunner:
                 self.run_id, self.mission.name, self.waypoint.id, now, task.duration_s,
                 (p.x, p.y, yaw_to_compass_deg(p.yaw)), (result.park_error_est_m, result.park_error_est_deg),
                 self.closure_t, self.robot.gas.gas if self.gas_present else None)
-            self.measured_spans.append((self.index, self.measurement_id, now, None))
+            self.plots.opened(self.index, self.measurement_id, now)
         else:
             self.behaviour = Measurement(task.duration_s)
             self.behaviour.start(now)
