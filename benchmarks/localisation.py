@@ -69,7 +69,11 @@ def _pct(values, q):
 
 
 def case(folder: Path, grade: str, condition: str, seeds) -> str:
-    summaries = [_run(folder, scenario_of(grade, condition), seed) for seed in seeds]
+    runs = [_run(folder, scenario_of(grade, condition), seed) for seed in seeds]
+    summaries = [s for s in runs if s.get("error") is None]  # a bring-up that failed (told in outcomes)
+    errors = [s["error"] for s in runs if s.get("error") is not None]
+    if not summaries:
+        return f"{grade:10s} {condition:7s} every run failed: {errors}"
     holds = [h for s in summaries for h in s["holds"]]
     longest = max((h["end_s"] if h["end_s"] is not None else s["sim_time_s"]) - h["start_s"]
                   for s in summaries for h in s["holds"]) if holds else 0.0
@@ -81,7 +85,8 @@ def case(folder: Path, grade: str, condition: str, seeds) -> str:
                   and w["park_error_true_m"] > 3.0 * w["radius95_m"]]
     flagged = sum(bool(PLACE_FLAGS & set(w["flags"])) for w in measured)
     radius = statistics.median(w["radius95_m"] for w in measured if w["radius95_m"] is not None) if measured else math.nan
-    outcomes = ",".join(sorted({s["outcome"] for s in summaries}))
+    outcomes = ",".join(sorted({s["outcome"] for s in summaries})) + (f" ({len(errors)} failed: {errors[0]})"
+                                                                       if errors else "")
     return (f"{grade:10s} {condition:7s} {statistics.mean(inconsistent_s(s) for s in summaries):7.1f} "
             f"{len(holds) / len(summaries):5.1f} {longest:7.1f} "
             f"{statistics.mean(s['estimator']['heading_rmse_deg'] for s in summaries):7.2f} "
