@@ -88,7 +88,7 @@ def test_a_kill_at_any_commit_point_measures_each_plot_exactly_once(tmp_path, mo
     rows, completed = _completed(tmp_path)
     assert completed == ["p1", "p2"], (kill_at, calls[-1], [(r["waypoint_id"], r["status"]) for r in rows])
     for r in rows:
-        assert r["end_t"] is None or r["end_t"] >= r["start_t"]
+        assert r["end_t"] is not None and r["end_t"] >= r["start_t"]  # a crashed one too: closed at start + measured
     if resumable:
         done_before = {r["waypoint_id"] for r in rows if r["status"] == "completed" and r["run_id"] == 1}
         for wp in summary["waypoints"]:
