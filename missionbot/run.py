@@ -89,6 +89,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
+    runner.radius95_of = localiser.ekf.radius95
+    runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:
         try:
@@ -115,7 +117,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             runner.on_gas(gas.poll(now))
         inputs = ExecutiveInputs(ekf.pose if ekf.initialised else None, localiser.healthy, drive.healthy,
                                  list(drive.new_faults), gas is None or gas.healthy(now), localiser.consistent,
-                                 ekf.health.position_sigma if ekf.initialised else None)
+                                 ekf.health.position_sigma if ekf.initialised else None,
+                                 ekf.gps_integrity.step_onset)
         drive.new_faults.clear()
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
@@ -142,6 +145,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "can": session.link.counters.as_json(),
             "realtime": session.realtime.as_json(),
             "drive_notes": list(drive.notes),
+            "holds": [h.as_json() for h in executive.holds],
             "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,
                         "imu": dict(localiser.imu.counts) if localiser.imu else None,

@@ -286,3 +286,40 @@ def test_gps_step_accepted(tmp_path):
     # the GPS is wrong by 1.2 m in truth: every plot measured after says the operator moved the estimate
     assert all("gps_operator_shift" in w["flags"] for w in summary["waypoints"])
     assert not _unflagged_misplaced(summary)
+
+
+def test_gps_step_stays(tmp_path, monkeypatch):
+    """A step that stays and no operator: held for the robot's inconsistent_hold_s (60 s), then
+    the GPS solution is accepted at the deadline and the mission completes (the README's line)."""
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "s.json"
+    line = "run missions/demo.yaml --scenario scenarios/gps-step-stays.yaml --no-record"
+    assert main(line.split() + ["--db", str(tmp_path / "j.db"), "--summary", str(out)]) == 0
+    summary = json.loads(out.read_text())
+    assert summary["outcome"] == "completed"
+    assert all(w["measured"] for w in summary["waypoints"])
+    hold = summary["holds"][0]
+    assert hold["kind"] == "localisation_inconsistent" and hold["resolution"] == "gps_accepted_at_deadline"
+    assert 60.0 <= hold["end_s"] - hold["start_s"] <= 65.0
+    assert all(h["end_s"] - h["start_s"] <= 65.0 for h in summary["holds"])
+    assert not _unflagged_misplaced(summary)
+
+
+def test_gps_high_hdop(tmp_path):
+    """DGPS at HDOP 4: white noise declares no step (the step test scales with the fix's σ), no
+    hold; the plots are measured, each flagged low_accuracy by a 95 % radius that holds the truth."""
+    summary = run_scenario(tmp_path, "gps-high-hdop", max_sim_s=400.0)
+    assert summary["outcome"] == "completed" and not summary["holds"]
+    assert "gps_inconsistent" not in _kinds(summary)
+    for w in summary["waypoints"]:
+        assert w["measured"] and "low_accuracy" in w["flags"]
+        assert w["park_error_true_m"] <= w["radius95_m"] + w["park_error_est_m"]
+
+
+def test_wheel_scale_error(tmp_path):
+    """Wheels slipping 5 % with DGPS: never inconsistent, never locked out, no hold."""
+    summary = run_scenario(tmp_path, "wheel-scale-error", max_sim_s=400.0)
+    assert summary["outcome"] == "completed" and not summary["holds"]
+    assert "gps_inconsistent" not in _kinds(summary)
+    assert summary["estimator"]["gps_rejected"] <= 0.02 * summary["estimator"]["gps_accepted"]
+    assert all(w["measured"] and w["inside_radius95"] >= 0.9 for w in summary["waypoints"])

@@ -46,6 +46,7 @@ class Event:
 class _Episode:
     start: float
     innovations: list = field(default_factory=list)
+    abrupt: bool = True  # it began with a fix-to-fix change no drift makes (a step), not a slow drift
 
     @property
     def largest(self) -> float:
@@ -60,15 +61,16 @@ class GpsIntegrity:
         self.episode: _Episode | None = None
         self.inconsistent_since: float | None = None
         self.pending_shift: np.ndarray | None = None  # what accepting the GPS solution would move
+        self.step_onset: float | None = None  # the first rejected fix of the step now pending
 
     @property
     def consistent(self) -> bool:
         return self.inconsistent_since is None
 
-    def rejected(self, t: float, innovation: np.ndarray, sigma: float) -> np.ndarray | None:
+    def rejected(self, t: float, innovation: np.ndarray, sigma: float, abrupt: bool = True) -> np.ndarray | None:
         """One more rejected fix; returns the steady shift once the rejections agree (else None)."""
         if self.episode is None:
-            self.episode = _Episode(t)
+            self.episode = _Episode(t, abrupt=abrupt)
         self.episode.innovations.append(np.asarray(innovation, dtype=float).reshape(2).copy())
         run = self.episode
         if t - run.start < STEP_DECLARE_S or len(run.innovations) < 3:
@@ -82,6 +84,7 @@ class GpsIntegrity:
         self.pending_shift = shift
         if self.inconsistent_since is None:
             self.inconsistent_since = t
+            self.step_onset = self.episode.start if self.episode is not None else t
             self.events.append(Event(t, "gps_inconsistent", f"GPS stepped {float(np.hypot(*shift)):.2f} m with no "
                                      f"fix-quality change and odometry shows no such motion: kept to dead reckoning"))
             logger.warning(self.events[-1].text)
@@ -96,12 +99,12 @@ class GpsIntegrity:
         if self.inconsistent_since is not None:
             self.events.append(Event(t, "gps_consistent", f"GPS and dead reckoning agree again after "
                                      f"{t - self.inconsistent_since:.1f} s"))
-            self.inconsistent_since, self.pending_shift = None, None
+            self.inconsistent_since, self.pending_shift, self.step_onset = None, None, None
 
     def shifted(self, t: float, shift: np.ndarray, why: str) -> None:
         """The estimate was moved onto the GPS (a quality change, or the operator's decision)."""
         self.events.append(Event(t, "shift_accepted", f"GPS shift of {float(np.hypot(*shift)):.2f} m accepted ({why})"))
-        self.episode, self.inconsistent_since, self.pending_shift = None, None, None
+        self.episode, self.inconsistent_since, self.pending_shift, self.step_onset = None, None, None, None
 
 
 class HeadingIntegrity:
@@ -134,8 +137,12 @@ class HealthLevel:
         self.healthy = False
         self.since = -math.inf
 
-    def update(self, now: float, sigma: float, quality: FixQuality | None, fresh: bool) -> bool:
+    def update(self, now: float, sigma: float, quality: FixQuality | None, fresh: bool,
+               fix_sigma: float = 0.0) -> bool:
         bad, good = HEALTH_SIGMA.get(quality, HEALTH_SIGMA[FixQuality.STANDALONE])
+        # a poor sky (high HDOP) widens what the receiver can give: the levels follow the fix's σ
+        if math.isfinite(fix_sigma):
+            bad, good = max(bad, 2.0 * fix_sigma), max(good, 1.5 * fix_sigma)
         want = fresh and (sigma < good or (self.healthy and sigma <= bad))
         if want != self.healthy and (now - self.since >= DWELL_S or not fresh or sigma > 2 * bad):
             self.healthy, self.since = want, now

@@ -22,6 +22,7 @@ from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
+from .plot_integrity import PlotIntegrity
 from .results import WaypointResult, earlier_results
 
 logger = logging.getLogger(__name__)
@@ -76,6 +77,12 @@ class MissionRunner:
         self.position_sigma: float | None = None
         self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
+        # the 2-D 95 % radius of a body point (forward, left), m: the estimator's (set by the wiring);
+        # the point is where parking errors are measured (the axle centre unless set)
+        self.radius95_of = None
+        self.settle_resolution_of = None  # the estimator's: the least tolerance its estimate holds still to
+        self.measure_point: tuple[float, float] = (0.0, 0.0)
+        self.plots = PlotIntegrity(self.results, journal)
         self.now = 0.0
         self.chamber_down_input = None  # the chamber-down switch's reader, where chamber.down_input names one
         if progress is not None:
@@ -107,6 +114,7 @@ class MissionRunner:
         paused from); the chamber state is not known. What earlier runs did is carried over."""
         self.index, self.task_index, self.attempt = p.waypoint_index, p.task_index, p.attempt
         self.measure_done_s = p.measure_done_s
+        self.operator_shift = p.operator_shift
         for result in self.results[:self.index]:
             result.arrived = True
         earlier_results(self.results, self.journal.measurements_of_runs(
@@ -120,7 +128,7 @@ class MissionRunner:
         if interrupted is not None:  # killed while measuring: closed now, at the time it had measured
             measurement_id, self.measure_done_s = interrupted
             with self.journal.transaction():
-                self.journal.close_measurement(measurement_id, None, self.measure_done_s, "interrupted", "unknown")
+                self.journal.close_crashed(measurement_id, self.measure_done_s)
                 self.journal.set_flux(measurement_id, FluxFields(None, None, None, 0, None, ("interrupted", "restart"),
                                                                  closure_s=self.measure_done_s,
                                                                  stop_reason="interrupted"))
@@ -129,16 +137,31 @@ class MissionRunner:
 
     def _commit(self, phase: str, cause: str) -> None:
         """Write progress first, then move the machine: a kill between the two resumes at ``phase``."""
+        self._save_progress(phase)
+        self.transitions.append(Transition(self.now, "mission", self.state, phase, cause))
+
+    def _save_progress(self, phase: str) -> None:
         self.journal.save_progress(Progress(
             self.mission.name, self.run_id, self.index, self.waypoint.id if self.index < len(self.mission.waypoints)
             else None, phase, self.task_index, self.attempt, self.chamber.state, self.measure_done_s,
-            self.paused_phase if phase in (m.PAUSED, m.RESUMING) else None))
-        self.transitions.append(Transition(self.now, "mission", self.state, phase, cause))
+            self.paused_phase if phase in (m.PAUSED, m.RESUMING) else None, self.operator_shift))
+
+    def mark_operator_shift(self) -> None:
+        """The operator accepted a GPS step: every later plot says so, across a restart too (the
+        progress row is written again at once)."""
+        self.operator_shift = True
+        if self.state not in (m.READY, m.DONE, m.ABORTED, m.FAILED):
+            self._save_progress(self.state)
 
     def _fire(self, trigger: str, dest: str, cause: str) -> None:
         self._commit(dest, cause)
         self.machine.fire(trigger)
         logger.info("mission: %s (%s)", self.state, cause)
+
+    def flag_measured_since(self, since: float, flag: str) -> list[str]:
+        """Every measurement of this run under way at or after ``since`` gets ``flag`` (record and
+        summary); the one under way now keeps it too. Returns the waypoints flagged."""
+        return self.plots.flag_since(since, flag, self.measurement_id, self.measure_flags)
 
     # -- lifecycle -----------------------------------------------------------------------------
     def start(self, now: float, pose: Pose) -> None:
@@ -160,18 +183,23 @@ class MissionRunner:
             return
         if self.state != m.RESUMING:
             self.paused_phase = self.state
+        self.pause_reason = reason
         if self.state == m.MEASURE and self.measurement_id is not None:
             self.measure_done_s = self.behaviour.done_s
             flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
-            with self.journal.transaction():
+            with self.journal.transaction():  # the record's close and the pause: one commit
                 self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
                 self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags,
                                                                       closure_s=self.measure_done_s,
                                                                       stop_reason="interrupted"))
+                self._commit(m.PAUSED, reason)
             self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
+            self.plots.closed(self.measurement_id, now)
             self.measurement_id = None
-        self.pause_reason = reason
-        self._fire("pause", m.PAUSED, reason)
+            self.machine.fire("pause")
+            logger.info("mission: %s (%s)", self.state, reason)
+        else:
+            self._fire("pause", m.PAUSED, reason)
         self.behaviour = None
         if self.chamber.state != "up":
             self._move_chamber(now, down=False)  # before anything may move
@@ -224,6 +252,9 @@ class MissionRunner:
             elif out.status is Status.FAILURE:
                 self._motion_failed(now, pose)
             return out.command if out.status is Status.RUNNING else DriveCommand.stop()
+        if state in (m.LOWER, m.MEASURE, m.RAISE, m.WAIT):
+            if self.truth is not None and self.radius95_of is not None:
+                self.plots.sample_parked(now, self.index, pose, self.truth, self.radius95_of, self.measure_point)
         if state in (m.LOWER, m.MEASURE) and not self.localisation_consistent:
             self.measure_flags.add("gps_inconsistent")  # under way: kept, and flagged
         if state in (m.LOWER, m.RAISE):
@@ -277,6 +308,7 @@ class MissionRunner:
         with self.journal.transaction():
             self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
             self.journal.set_flux(self.measurement_id, fields)
+            self.plots.closed(self.measurement_id, now)
             self.measurement_id = None
             self.measure_done_s = 0.0
             wp_result.measured = True
@@ -288,7 +320,10 @@ class MissionRunner:
     # -- phases --------------------------------------------------------------------------------
     def _goal(self) -> Goal:
         wp = self.waypoint
-        return Goal(Pose(wp.x, wp.y, wp.yaw), wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, wp.reverse)
+        # a poor sky moves the estimate more from fix to fix than the tolerance: parking settles to
+        # what it can resolve (and the plot is flagged low_accuracy by its radius), not for ever
+        tolerance = max(wp.tolerance_m, self.settle_resolution_of() if self.settle_resolution_of else 0.0)
+        return Goal(Pose(wp.x, wp.y, wp.yaw), tolerance, wp.tolerance_rad, wp.speed_mps, wp.reverse)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
         self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
@@ -312,8 +347,10 @@ class MissionRunner:
             result.park_error_true_m = math.hypot(true.x - wp.x, true.y - wp.y)
             result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
         result.position_sigma_m = self.position_sigma
+        result.radius95_m = self.radius95_of(*self.measure_point) if self.radius95_of is not None else None
         self.measure_flags = {"gps_operator_shift"} if self.operator_shift else set()
-        if self.position_sigma is not None and self.position_sigma > wp.tolerance_m:
+        uncertain = result.radius95_m if result.radius95_m is not None else self.position_sigma
+        if uncertain is not None and uncertain > wp.tolerance_m:
             self.measure_flags.add("low_accuracy")  # parked on an estimate less certain than the tolerance
         self.task_index = self._resume_task if self._resume_task is not None else 0
         self._resume_task = None
@@ -364,6 +401,7 @@ class MissionRunner:
                 self.run_id, self.mission.name, self.waypoint.id, now, task.duration_s,
                 (p.x, p.y, yaw_to_compass_deg(p.yaw)), (result.park_error_est_m, result.park_error_est_deg),
                 self.closure_t, self.robot.gas.gas if self.gas_present else None)
+            self.plots.opened(self.index, self.measurement_id, now)
         else:
             self.behaviour = Measurement(task.duration_s)
             self.behaviour.start(now)
@@ -404,8 +442,9 @@ class MissionRunner:
             if phase in (m.LOWER, m.MEASURE):
                 # back to the plot, then the measurement starts over from lowering the chamber
                 # (its time carried over when the mission's rule is 'continue')
+                # (the lowering this measurement belongs to: the last one before it, not the first)
                 self._resume_task = next(
-                    (i for i, t in enumerate(self.waypoint.tasks[:self.task_index + 1]) if t.kind == "lower_chamber"),
+                    (i for i in range(self.task_index, -1, -1) if self.waypoint.tasks[i].kind == "lower_chamber"),
                     self.task_index)
             self._fire("resume_navigate", m.NAVIGATE, f"resume after {self.pause_reason}")
             self._begin_navigate(now, pose)
