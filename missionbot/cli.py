@@ -126,7 +126,8 @@ def _cmd_run(args) -> int:
 
 
 FILE_KEYS = {  # the top-level keys that tell each kind of file, misspelt or not
-    "mission": {"name", "waypoints", "datum", "defaults", "boundary"},
+    "mission": {"name", "waypoints", "datum", "defaults", "boundary", "keep_out", "plot_clearance_m", "margin_m",
+                "order"},
     "campaign": {"missions", "runs", "seeds", "params", "max_sim_s"},
     "robot": {"geometry", "can", "limits", "chamber", "sim", "navigation"},
     "scenario": {"start", "gps", "imu", "wheels", "gas", "faults", "pad"},

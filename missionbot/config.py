@@ -21,12 +21,45 @@ class Geometry:
     wheel_separation_m: float
     wheel_radius_m: float
     gear_ratio: float  # motor revolutions per wheel revolution
+    # the footprint, from the axle centre: length_m (centred on the axle) or front_m/rear_m, and width_m
+    length_m: Optional[float] = None
+    front_m: Optional[float] = None
+    rear_m: Optional[float] = None
+    width_m: Optional[float] = None
+    wheel_width_m: float = 0.15
 
     def validate(self):
         for key in ("wheel_separation_m", "wheel_radius_m", "gear_ratio"):
             if getattr(self, key) <= 0:
                 return key, "must be positive"
+        if self.length_m is not None and (self.front_m is not None or self.rear_m is not None):
+            return "length_m", "give length_m or front_m/rear_m, not both"
+        if (self.front_m is None) != (self.rear_m is None):
+            return "rear_m" if self.rear_m is None else "front_m", "front_m and rear_m go together"
+        for key in ("length_m", "front_m", "rear_m", "width_m"):
+            value = getattr(self, key)
+            if value is not None and value <= 0:
+                return key, "must be positive"
+        if self.width_m is not None and self.width_m < self.wheel_separation_m:
+            return "width_m", "narrower than the wheel separation"
         return None
+
+    @property
+    def front(self) -> float:
+        """Metres the footprint reaches ahead of the axle centre (a default that covers the wheels)."""
+        if self.front_m is not None:
+            return self.front_m
+        return self.length_m / 2.0 if self.length_m is not None else self.wheel_radius_m + 0.2
+
+    @property
+    def rear(self) -> float:
+        if self.rear_m is not None:
+            return self.rear_m
+        return self.length_m / 2.0 if self.length_m is not None else self.wheel_radius_m + 0.2
+
+    @property
+    def width(self) -> float:
+        return self.width_m if self.width_m is not None else self.wheel_separation_m + self.wheel_width_m
 
 
 @dataclass(frozen=True)
@@ -102,8 +135,11 @@ class ChamberConfig:
     dead_band_s: float = 5.0  # after closure: not used for the flux (mixing, the lowering's pressure pulse)
     air_temperature_c: float = 15.0  # of the chamber air, for ppb → µg N m⁻³ (the analyzer's CAVITY_T is its cell's)
     air_pressure_kpa: float = 101.325  # likewise (CAVITY_P is the cell's, ~40 kPa)
+    offset_m: list[float] = field(default_factory=lambda: [0.0, 0.0])  # chamber centre: forward, left of the axle
 
     def validate(self):
+        if len(self.offset_m) != 2:
+            return "offset_m", "must be [forward, left] in metres"
         for key in ("volume_m3", "area_m2", "air_pressure_kpa"):
             if getattr(self, key) <= 0:
                 return key, "must be positive"

@@ -140,6 +140,17 @@ class MissionSpec:
     datum: Optional[Datum] = None
     defaults: Defaults = field(default_factory=Defaults)
     boundary: Optional[list[BoundaryPoint]] = None
+    keep_out: Optional[list[list[BoundaryPoint]]] = None  # polygons the footprint never touches
+    plot_clearance_m: float = 0.5  # every other plot is a disc of this radius the robot keeps off
+    margin_m: float = 0.3  # kept from the boundary, on top of the localisation's 95 % radius
+    order: Literal["as_given", "shortest"] = "as_given"
+
+    def validate(self):
+        if self.plot_clearance_m < 0:
+            return "plot_clearance_m", "must not be negative"
+        if self.margin_m < 0:
+            return "margin_m", "must not be negative"
+        return None
 
 
 @dataclass(frozen=True)
@@ -171,6 +182,11 @@ class Mission:
     frame: Optional[LocalFrame] = None
     boundary: Optional[tuple[tuple[float, float], ...]] = None
     measure_interrupted: str = "redo"
+    keep_outs: tuple[tuple[tuple[float, float], ...], ...] = ()
+    plot_clearance_m: float = 0.5
+    margin_m: float = 0.3
+    order: str = "as_given"
+    lines: dict = field(default_factory=dict, compare=False)  # field -> line in the file, for planning's errors
 
     def inside(self, x: float, y: float) -> bool:
         """Point in the field boundary (ray casting); True when there is no boundary."""
@@ -244,7 +260,50 @@ def load_mission(path: str | Path) -> Mission:
             if not Mission("", file, (), None, boundary).inside(wp.x, wp.y):
                 raise ConfigError(file, data["waypoints"].line_of(i), f"waypoints[{i}]",
                                   f"{wp.id} lies outside the field boundary")
-    return Mission(spec.name, file, tuple(waypoints), frame, boundary, spec.defaults.measure_interrupted)
+    keep_outs = _keep_outs(spec, data, frame, file)
+    lines = {f"waypoints[{i}]": data["waypoints"].line_of(i) for i in range(len(waypoints))}
+    lines |= {key: data.line_of(key) for key in ("boundary", "keep_out", "plot_clearance_m", "margin_m", "order")
+              if key in data}
+    _check_plot_places(file, lines, waypoints, keep_outs, spec.plot_clearance_m)
+    return Mission(spec.name, file, tuple(waypoints), frame, boundary, spec.defaults.measure_interrupted,
+                   keep_outs, spec.plot_clearance_m, spec.margin_m, spec.order, lines)
+
+
+def _keep_outs(spec: MissionSpec, data, frame, file: str):
+    out = []
+    for k, polygon in enumerate(spec.keep_out or []):
+        raw = data["keep_out"][k] if isinstance(data["keep_out"][k], list) else None
+        line = data["keep_out"].line_of(k)
+        if len(polygon) < 3:
+            raise ConfigError(file, line, f"keep_out[{k}]", "a keep-out polygon needs at least 3 points")
+        points = []
+        for i, p in enumerate(polygon):
+            if p.lat is not None:
+                if frame is None:
+                    raise ConfigError(file, raw.line_of(i) if raw is not None else line, f"keep_out[{k}][{i}]",
+                                      "lat/lon needs a datum")
+                points.append(frame.to_local(p.lat, p.lon))
+            else:
+                points.append((p.x, p.y))
+        out.append(tuple(points))
+    return tuple(out)
+
+
+def _check_plot_places(file: str, lines: dict, waypoints: list, keep_outs: tuple, clearance: float) -> None:
+    """A plot inside a keep-out, or closer than plot_clearance_m to another plot, is refused."""
+    for i, wp in enumerate(waypoints):
+        where = f"waypoints[{i}]"
+        for k, polygon in enumerate(keep_outs):
+            if Mission("", file, (), None, polygon).inside(wp.x, wp.y):
+                raise ConfigError(file, lines[where], where, f"{wp.id} lies inside keep_out[{k}]")
+        for j, other in enumerate(waypoints[:i]):
+            distance = math.hypot(wp.x - other.x, wp.y - other.y)
+            if not wp.tasks or not other.tasks:
+                continue  # a waypoint without tasks (a parking spot) is no plot
+            if distance < clearance:
+                raise ConfigError(file, lines[where], where,
+                                  f"{wp.id} is {distance:.2f} m from plot {other.id}, closer than "
+                                  f"plot_clearance_m ({clearance} m)")
 
 
 def _check_task_order(file: str, line: int, where: str, tasks: tuple[Task, ...]) -> None:

@@ -57,6 +57,9 @@ class PrecisionPark:
         self._stagings = 0
         self._settle_worst = (0.0, 0.0)  # the largest distance and |heading| error of this settle window
         self.trusted = True  # set by the caller each tick: the localisation is consistent
+        # staging_planner(pose, goal, reverse, distance) -> a staging distance that fits the field, or None
+        # (none fits: the park fails, and the mission's rule replans the whole approach)
+        self.staging_planner = None
 
     def start(self, now: float, pose: Pose, previous: DriveCommand = DriveCommand.stop()) -> None:
         self._start_t = self._phase_t = self._last_t = now
@@ -83,8 +86,17 @@ class PrecisionPark:
             return Pose(g.x - direction * d * math.cos(g.yaw), g.y - direction * d * math.sin(g.yaw), g.yaw)
 
         staging = staging_at(distance)
+        if self.staging_planner is not None:  # the field decides what fits
+            planned = self.staging_planner(pose, self.goal, distance)
+            if planned is None:
+                logger.info("park: no staging pose fits the field")
+                self._enter("failed", now)
+                return
+            distance = planned
+            staging = staging_at(distance)
         # the law needs room to turn: never a staging pose right next to the robot
-        while math.hypot(staging.x - pose.x, staging.y - pose.y) < self.cfg.staging_room_m:
+        while self.staging_planner is None and \
+                math.hypot(staging.x - pose.x, staging.y - pose.y) < self.cfg.staging_room_m:
             distance += self.cfg.staging_m
             staging = staging_at(distance)
         ahead = (staging.x - pose.x) * math.cos(pose.yaw) + (staging.y - pose.y) * math.sin(pose.yaw)
@@ -110,6 +122,8 @@ class PrecisionPark:
         dt = max(1e-3, now - (self._last_t if self._last_t is not None else now))
         self._last_t = now
         if now - self._start_t > self.cfg.timeout_s:
+            return self._out(Status.FAILURE, DriveCommand.stop(), dt)
+        if self.phase == "failed":
             return self._out(Status.FAILURE, DriveCommand.stop(), dt)
         handler = {"line": self._line, "align": self._align, "settle": self._settle, "stage": self._staging}
         return handler[self.phase](now, pose, dt)

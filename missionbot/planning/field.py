@@ -1,0 +1,80 @@
+"""The field as the planner sees it: where the footprint may be (boundary shrunk by the margin,
+minus keep-outs) and the other plots' clearance discs, which differ per leg."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+
+logger = logging.getLogger(__name__)
+
+FAR = 1e4  # a field without a boundary: a square this large
+
+
+@dataclass(frozen=True)
+class Plot:
+    id: str
+    x: float
+    y: float
+
+
+class Field:
+    def __init__(self, boundary, keep_outs=(), plots: list[Plot] = (), clearance_m: float = 0.5,
+                 margin_m: float = 0.3):
+        self.bounded = bool(boundary)
+        self.boundary = Polygon(boundary) if boundary else Polygon(
+            [(-FAR, -FAR), (FAR, -FAR), (FAR, FAR), (-FAR, FAR)])
+        if not self.boundary.is_valid:
+            self.boundary = shapely.make_valid(self.boundary).buffer(0)
+        self.keep_outs = [Polygon(k).buffer(0) for k in keep_outs]
+        self.plots = list(plots)
+        self.clearance = clearance_m
+        self.margin = margin_m
+        inner = self.boundary.buffer(-margin_m) if margin_m > 0 else self.boundary
+        self.allowed = shapely.difference(inner, shapely.union_all(self.keep_outs)) if self.keep_outs else inner
+        self._discs = {p.id: _disc(p.x, p.y, clearance_m) for p in self.plots if clearance_m > 0}
+        self._regions: dict = {}
+
+    def region(self, exclude: frozenset = frozenset()):
+        """Where the footprint may be on a leg between the plots in ``exclude`` (their discs open)."""
+        key = frozenset(exclude)
+        if key not in self._regions:
+            discs = [d for pid, d in self._discs.items() if pid not in key]
+            region = shapely.difference(self.allowed, shapely.union_all(discs)) if discs else self.allowed
+            shapely.prepare(region)
+            if len(self._regions) > 64:
+                self._regions.clear()
+            self._regions[key] = region
+        return self._regions[key]
+
+    def discs(self, exclude=frozenset()):
+        return [d for pid, d in self._discs.items() if pid not in exclude]
+
+    def clearances(self, polygons: np.ndarray, exclude=frozenset()) -> dict:
+        """Smallest distance of the polygons to the boundary (inside it), keep-outs and other plots' discs'
+        centres less their radius (m; negative: over it)."""
+        union = shapely.union_all(polygons)
+        out = {"boundary_m": float(self.boundary.exterior.distance(union)) if self.bounded else None,
+               "keep_out_m": min((float(k.distance(union)) for k in self.keep_outs), default=None)}
+        others = [p for p in self.plots if p.id not in exclude]
+        out["plots_m"] = min((float(Point(p.x, p.y).distance(union)) for p in others), default=None)
+        return out
+
+    def edge_clearance(self, polygon) -> float:
+        """Distance of one footprint to the boundary (inf without one); 0 when over it."""
+        if not self.bounded:
+            return math.inf
+        if not self.boundary.covers(polygon):
+            return 0.0
+        return float(self.boundary.exterior.distance(polygon))
+
+
+def _disc(x: float, y: float, r: float) -> Polygon:
+    """A circumscribed 16-gon: never smaller than the circle."""
+    n = 16
+    R = r / math.cos(math.pi / n)
+    return Polygon([(x + R * math.cos(2 * math.pi * k / n), y + R * math.sin(2 * math.pi * k / n)) for k in range(n)])

@@ -1,0 +1,180 @@
+"""One leg: from where the robot stands to the pose that puts the chamber on a plot. Candidates,
+tried in turn, each rolled forward through the real controllers and checked against the free space
+(the footprint at every step); the first that stays inside is the leg, none is driven unchecked."""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+
+from ..messages import Pose
+from .field import Field
+from .footprint import Footprint
+from .graph import VisibilityGraph
+from .rollout import Rollout, roll
+
+logger = logging.getLogger(__name__)
+
+STAGING_CHOICES_M = (2.0, 1.5, 1.0, 0.7, 0.5, 0.35)  # staging distances tried, capped to the configured one ×2
+SWEEP_PAD_M = 0.04  # the footprint moves up to this between two checked control steps
+
+
+@dataclass(frozen=True)
+class Target:
+    id: str
+    x: float  # where the chamber lands
+    y: float
+    yaw: float
+    speed: float = 1.0
+    tolerance_m: float = 0.05
+    tolerance_rad: float = math.radians(2.0)
+    reverse: bool = False
+
+
+@dataclass
+class Leg:
+    target: str
+    kind: str  # direct | path
+    reverse: bool
+    vias: tuple = ()  # behaviors.leg.Via
+    final_yaw: float | None = None
+    staging_m: float | None = None
+    rollout: Rollout | None = None
+    clearance: dict = field(default_factory=dict)
+    tried: int = 0
+
+    @property
+    def length_m(self) -> float:
+        return self.rollout.length_m if self.rollout else 0.0
+
+    @property
+    def time_s(self) -> float:
+        return self.rollout.time_s if self.rollout else 0.0
+
+    def as_json(self) -> dict:
+        return {"to": self.target, "kind": self.kind, "reverse": self.reverse, "length_m": round(self.length_m, 2),
+                "time_s": round(self.time_s, 1), "vias": len(self.vias),
+                "staging_m": self.staging_m, "clearance": {k: (None if v is None else round(v, 3))
+                                                            for k, v in self.clearance.items()}}
+
+
+class LegPlanner:
+    def __init__(self, field_: Field, footprint: Footprint, limits, approach_cfg, park_cfg):
+        self.field, self.footprint = field_, footprint
+        self.limits, self.approach_cfg, self.park_cfg = limits, approach_cfg, park_cfg
+        self._graphs: dict = {}
+
+    # -- checks --------------------------------------------------------------------------------
+    def region(self, exclude):
+        return self.field.region(frozenset(exclude))
+
+    def fits(self, poses: np.ndarray, exclude) -> bool:
+        region = self.region(exclude)
+        polys = self.footprint.polygons(poses)
+        if SWEEP_PAD_M > 0:
+            polys = shapely.buffer(polys, SWEEP_PAD_M, join_style="mitre")
+        return bool(np.all(shapely.covers(region, polys)))
+
+    def graph(self, exclude, radius: float) -> VisibilityGraph:
+        key = (frozenset(exclude), round(radius, 3))
+        if key not in self._graphs:
+            if len(self._graphs) > 16:
+                self._graphs.clear()
+            self._graphs[key] = VisibilityGraph(self.region(exclude), radius)
+        return self._graphs[key]
+
+    def goal_of(self, target: Target) -> Pose:
+        return self.footprint.axle_for(target.x, target.y, target.yaw)
+
+    # -- the behaviours, as the mission runner builds them ---------------------------------------
+    def approach_behaviour(self, leg: Leg, target: Target):
+        from ..behaviors.base import Goal
+        from ..behaviors.leg import PlannedApproach
+
+        goal = Goal(self.goal_of(target), target.tolerance_m, target.tolerance_rad, target.speed, leg.reverse)
+        return PlannedApproach(goal, self.limits, self.approach_cfg, leg.vias, leg.final_yaw)
+
+    def park_behaviour(self, leg: Leg, target: Target, exclude):
+        from ..behaviors.base import Goal
+        from ..behaviors.park import PrecisionPark
+
+        goal = Goal(self.goal_of(target), target.tolerance_m, target.tolerance_rad, target.speed, leg.reverse)
+        park = PrecisionPark(goal, self.limits, self.park_cfg)
+        park.staging_planner = lambda pose, g, distance: self.staging_distance(pose, g, distance, exclude)
+        return park
+
+    def staging_distance(self, pose: Pose, goal, wanted: float, exclude) -> float | None:
+        """The largest staging distance up to ``wanted`` whose staging and final line, rolled out
+        from ``pose``, stay in the free space."""
+        from ..behaviors.park import PrecisionPark
+
+        for d in sorted({min(wanted, c) for c in STAGING_CHOICES_M} | {min(wanted, 2.0)}, reverse=True):
+            park = PrecisionPark(goal, self.limits, self.park_cfg)
+            park.staging_planner = lambda *_a, d=d: d
+            park.start(0.0, pose)
+            if park.phase != "stage":  # already on the line
+                park._stagings = 0
+                park._stage(0.0, pose)
+            rollout = roll(park, pose, max_s=self.park_cfg.timeout_s, started=True)
+            if rollout.ok and self.fits(rollout.poses, exclude):
+                return d
+        return None
+
+    # -- planning a leg --------------------------------------------------------------------------
+    def plan(self, start: Pose, target: Target, exclude=()) -> Leg | None:
+        """The first candidate leg that is driven (approach and park) inside the free space."""
+        exclude = frozenset(exclude) | {target.id}
+        goal = self.goal_of(target)
+        if not self.fits(np.array([[goal.x, goal.y, goal.yaw]]), exclude):
+            return None
+        tried = 0
+        for leg in self._candidates(start, target, goal, exclude):
+            tried += 1
+            rollout = self._roll(leg, start, target, exclude)
+            if rollout is not None:
+                leg.rollout, leg.tried = rollout, tried
+                leg.clearance = self.field.clearances(self.footprint.polygons(rollout.poses[::5]), exclude)
+                return leg
+        logger.info("no leg to %s fits (%d candidates)", target.id, tried)
+        return None
+
+    def _roll(self, leg: Leg, start: Pose, target: Target, exclude) -> Rollout | None:
+        approach = self.approach_behaviour(leg, target)
+        first = roll(approach, start, max_s=self.approach_cfg.timeout_s)
+        if not first.ok or not self.fits(first.poses, exclude):
+            return None
+        park = self.park_behaviour(leg, target, exclude)
+        park.start(first.time_s, first.end, approach.previous)
+        second = roll(park, first.end, max_s=self.park_cfg.timeout_s, started=True, t0=first.time_s)
+        if not second.ok or not self.fits(second.poses, exclude):
+            return None
+        return Rollout(np.vstack([first.poses, second.poses]), True, first.time_s + second.time_s,
+                       first.length_m + second.length_m)
+
+    def _candidates(self, start: Pose, target: Target, goal: Pose, exclude):
+        from ..behaviors.leg import Via
+
+        yield Leg(target.id, "direct", target.reverse)  # the Park & Kuipers approach, as without a field
+        fp = self.footprint
+        wanted = 2.0 * self.park_cfg.staging_m
+        for reverse in (target.reverse, not target.reverse):
+            direction = -1.0 if reverse else 1.0
+            for d in sorted({min(wanted, c) for c in STAGING_CHOICES_M}, reverse=True):
+                sx, sy = goal.x - direction * d * math.cos(goal.yaw), goal.y - direction * d * math.sin(goal.yaw)
+                if not self.fits(np.array([[sx, sy, goal.yaw]]), exclude):
+                    continue
+                for radius in (fp.half_width, fp.circumradius):
+                    graph = self.graph(exclude, radius)
+                    path = graph.path((start.x, start.y), (sx, sy))
+                    if path is not None:
+                        yield Leg(target.id, "path", reverse, tuple(Via(x, y) for x, y in path[1:]), goal.yaw, d)
+                    for back in (1.0, 2.0):  # backing out first, where the start is hemmed in
+                        bx, by = start.x - back * math.cos(start.yaw), start.y - back * math.sin(start.yaw)
+                        rest = graph.path((bx, by), (sx, sy))
+                        if rest is not None:
+                            yield Leg(target.id, "path", reverse,
+                                      (Via(bx, by, reverse=True),) + tuple(Via(x, y) for x, y in rest[1:]),
+                                      goal.yaw, d)

@@ -1,0 +1,150 @@
+"""A whole mission's plan: the field, the plot order, each leg from the start pose on, and the
+plots that cannot be reached at all (what `validate` and `run` refuse, naming the plot and why)."""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..messages import Pose
+from .field import Field, Plot
+from .footprint import Footprint
+from .legs import STAGING_CHOICES_M, Leg, LegPlanner, Target
+from .order import cost_matrix, route_length, shortest_order
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Problem:
+    index: int  # the waypoint's index in the file
+    id: str
+    message: str
+
+
+@dataclass
+class Plan:
+    order: list[str]
+    legs: list[Leg] = field(default_factory=list)
+    problems: list[Problem] = field(default_factory=list)
+    planning_s: float = 0.0
+
+    @property
+    def length_m(self) -> float:
+        return sum(leg.length_m for leg in self.legs)
+
+    @property
+    def time_s(self) -> float:
+        return sum(leg.time_s for leg in self.legs)
+
+    def min_clearance(self) -> dict:
+        out = {}
+        for key in ("boundary_m", "keep_out_m", "plots_m"):
+            values = [leg.clearance.get(key) for leg in self.legs if leg.clearance.get(key) is not None]
+            out[key] = round(min(values), 3) if values else None
+        return out
+
+    def as_json(self) -> dict:
+        return {"order": self.order, "length_m": round(self.length_m, 2), "time_s": round(self.time_s, 1),
+                "planning_s": round(self.planning_s, 3), "clearance": self.min_clearance(),
+                "legs": [leg.as_json() for leg in self.legs],
+                "problems": [{"id": p.id, "message": p.message} for p in self.problems]}
+
+
+def field_of(mission) -> Field:
+    plots = [Plot(wp.id, wp.x, wp.y) for wp in mission.waypoints if wp.tasks]
+    return Field(mission.boundary, mission.keep_outs, plots, mission.plot_clearance_m, mission.margin_m)
+
+
+def target_of(wp) -> Target:
+    return Target(wp.id, wp.x, wp.y, wp.yaw, wp.speed_mps, wp.tolerance_m, wp.tolerance_rad, wp.reverse)
+
+
+class MissionPlanner:
+    def __init__(self, mission, robot):
+        from ..behaviors.goto import approach_config, motion_limits, park_config
+
+        self.mission, self.robot = mission, robot
+        self.field = field_of(mission)
+        self.footprint = Footprint.of(robot)
+        self.legs = LegPlanner(self.field, self.footprint, motion_limits(robot), approach_config(robot),
+                               park_config(robot))
+
+    # -- start-independent checks ----------------------------------------------------------------
+    def problems(self) -> list[Problem]:
+        """Plots whose park, or every final approach to it, cannot fit the free space."""
+        out = []
+        for i, wp in enumerate(self.mission.waypoints):
+            problem = self._plot_problem(wp)
+            if problem:
+                out.append(Problem(i, wp.id, problem))
+        return out
+
+    def _plot_problem(self, wp) -> str | None:
+        from ..behaviors.park import PrecisionPark
+        from .rollout import roll
+
+        target = target_of(wp)
+        exclude = frozenset({wp.id})
+        goal = self.legs.goal_of(target)
+        polygon = self.footprint.polygon(goal)
+        f = self.field
+        if f.bounded and not f.boundary.covers(polygon):
+            return f"{wp.id}: parked there the robot would stand outside the field boundary"
+        if any(k.intersects(polygon) for k in f.keep_outs):
+            return f"{wp.id}: parked there the robot would stand on a keep-out"
+        if any(d.intersects(polygon) for d in f.discs(exclude)):
+            others = [p.id for p in f.plots if p.id != wp.id and math.hypot(p.x - wp.x, p.y - wp.y)
+                      < f.clearance + self.footprint.circumradius]
+            return f"{wp.id}: parked there the robot would stand on plot {', '.join(others)} (plot_clearance_m)"
+        if not self.legs.fits(np.array([[goal.x, goal.y, goal.yaw]]), exclude):
+            return (f"{wp.id}: parked there the robot comes closer than margin_m ({self.mission.margin_m} m) "
+                    f"to the boundary")
+        for reverse in (wp.reverse, not wp.reverse):
+            direction = -1.0 if reverse else 1.0
+            for d in sorted(set(STAGING_CHOICES_M), reverse=True):
+                start = Pose(goal.x - direction * d * math.cos(goal.yaw), goal.y - direction * d * math.sin(goal.yaw),
+                             goal.yaw)
+                from ..behaviors.base import Goal
+
+                park = PrecisionPark(Goal(goal, wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, reverse),
+                                     self.legs.limits, self.legs.park_cfg)
+                rollout = roll(park, start, max_s=self.legs.park_cfg.timeout_s)
+                if rollout.ok and self.legs.fits(rollout.poses, exclude):
+                    return None
+        return f"{wp.id}: no final approach fits in the free space (forward or reverse, staging 0.35..2 m)"
+
+    # -- order and legs ----------------------------------------------------------------------------
+    def order(self, start: Pose) -> list[int]:
+        wps = self.mission.waypoints
+        if self.mission.order != "shortest" or len(wps) < 3:
+            return list(range(len(wps)))
+        graph = self.legs.graph(frozenset(), self.footprint.half_width)
+        goals = [self.legs.goal_of(target_of(wp)) for wp in wps]
+        costs = cost_matrix(graph, [(start.x, start.y)] + [(g.x, g.y) for g in goals])
+        order = [k - 1 for k in shortest_order(costs, time_limit_s=min(10.0, 0.5 + 0.02 * len(wps)))]
+        logger.info("order shortest: %.1f m against %.1f m as given", route_length(costs, [k + 1 for k in order]),
+                    route_length(costs, list(range(1, len(wps) + 1))))
+        return order
+
+    def plan(self, start: Pose, order: list[int] | None = None) -> Plan:
+        t0 = time.monotonic()
+        order = self.order(start) if order is None else order
+        wps = self.mission.waypoints
+        plan = Plan([wps[i].id for i in order], problems=self.problems())
+        pose, previous = start, None
+        for i in order:
+            wp = wps[i]
+            leg = self.legs.plan(pose, target_of(wp), exclude={previous} if previous else set())
+            if leg is None:
+                if not any(p.index == i for p in plan.problems):
+                    plan.problems.append(Problem(i, wp.id, f"{wp.id}: no leg from {previous or 'the start'} fits "
+                                                           "in the free space"))
+                continue
+            plan.legs.append(leg)
+            pose, previous = leg.rollout.end, wp.id
+        plan.planning_s = time.monotonic() - t0
+        return plan

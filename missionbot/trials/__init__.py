@@ -1,0 +1,1 @@
+"""Evaluation harnesses that judge a run against the simulated truth (outside sim/)."""
