@@ -56,10 +56,17 @@ class RunOptions:
     record_path: str | None = None  # default runs/<mission>-<run id>.rrd
     view: bool = False  # also stream the recording live to a viewer
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
+    truth_observer: object = None  # truth_observer(now, true_pose, runner) after every physics step (simulation)
 
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
+    from .planning.plan import ordered, refuse_unreachable
+
+    planner = refuse_unreachable(mission, robot)  # an unreachable plot: refused before anything moves
+    mission, _ = ordered(mission, planner, scenario.start.pose)
+    planner.mission = mission
+    plan = planner.plan(scenario.start.pose, list(range(len(mission.waypoints))))
     session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
                            scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
                            imu_device=opts.imu_device, gas_device=opts.gas_device,
@@ -82,7 +89,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         chamber_live=lambda: drive.healthy and drive.outputs_available(chamber.node),
         truth=(lambda: sim.true_pose) if sim is not None else None, progress=progress,
         gas_present=gas is not None,
-        gas_truth=(lambda: sim.gas.true_flux) if sim is not None and sim.gas is not None else None)
+        gas_truth=(lambda: sim.gas.true_flux) if sim is not None and sim.gas is not None else None,
+        planner=planner)
     pad = _open_pad(robot, opts, session)
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
@@ -102,6 +110,10 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
 
         injector = FaultInjector(sim, scenario.faults)
         session.runtime.add("faults", 100.0, injector.tick)
+    if sim is not None and opts.truth_observer is not None:
+        from .sim.robot import PHYSICS_RATE_HZ
+
+        session.runtime.add("truth", PHYSICS_RATE_HZ, lambda now: opts.truth_observer(now, sim.true_pose, runner))
 
     def control(now: float) -> None:
         nonlocal reported
@@ -134,6 +146,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "waypoints": [r.as_json() for r in runner.results],
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
+            "plan": plan.as_json() | {"replans": sum(1 for t in runner.transitions if "replanned" in t.cause)},
             "drive_notes": list(drive.notes),
             "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),
             "sensors": {"gps": dict(localiser.gps.counts) if localiser.gps else None,

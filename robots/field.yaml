@@ -4,6 +4,9 @@ geometry:
   wheel_separation_m: 1.20
   wheel_radius_m: 0.30
   gear_ratio: 20.0
+  front_m: 0.9               # the footprint, from the axle centre (or length_m centred on it)
+  rear_m: 0.6
+  width_m: 1.4
 can:
   spec: sim                  # or slcan:/dev/ttyACM0@500000, socketcan:can0, pcan:PCAN_USBBUS1 ...
   master_node_id: 100
@@ -33,6 +36,7 @@ chamber:
   dead_band_s: 5             # after closure, not used for the flux
   air_temperature_c: 15.0    # of the chamber air (the analyzer's CAVITY_T/P are its cell's)
   air_pressure_kpa: 101.325
+  offset_m: [0.0, 0.0]       # chamber centre, forward and left of the axle: a waypoint is where it lands
 gps:
   device: sim                # e.g. /dev/ttyUSB0@115200 (Septentrio PolaRx2), socket://127.0.0.1:5017
   grade: rtk_fixed           # rtk_fixed | rtk_float | dgps | standalone: validate warns of tolerances below it

@@ -22,6 +22,7 @@ from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
+from .navigation import Navigation, axle_goal, chamber_at
 from .results import WaypointResult, earlier_results
 
 logger = logging.getLogger(__name__)
@@ -49,7 +50,7 @@ class Chamber:
 class MissionRunner:
     def __init__(self, mission: Mission, robot: RobotConfig, limits: MotionLimits, journal: Journal, run_id: int,
                  set_chamber, chamber_live, truth=None, progress: Progress | None = None,
-                 gas_present: bool = False, gas_truth=None):
+                 gas_present: bool = False, gas_truth=None, planner=None):
         """``gas_present``: an analyzer is read (its records come through ``on_gas``); without one
         a measurement is a timer and its record says so. ``gas_truth()``: the simulated soil's
         true flux under the chamber."""
@@ -77,6 +78,7 @@ class MissionRunner:
         self.measure_flags: set[str] = set()  # what happened while the chamber was down at this plot
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
         self.now = 0.0
+        self.nav = Navigation(self, planner)  # the planned legs (planning.plan.MissionPlanner), or none
         if progress is not None:
             self._restore(progress)
 
@@ -212,7 +214,13 @@ class MissionRunner:
                 self._pending_start = False
             if isinstance(self.behaviour, PrecisionPark):
                 self.behaviour.trusted = self.localisation_consistent
+            if self.nav.drifting(now, pose):  # toward the margin: a new leg from here, no fault
+                self._fire("retry", m.NAVIGATE, f"replanned toward {self.waypoint.id}: near the margin")
+                self._begin_navigate(now, pose)
+                if not self.in_motion_phase or self.behaviour is None:
+                    return DriveCommand.stop()
             out = self.behaviour.tick(now, pose)
+            out.command = self.nav.slow_near_edge(pose, out.command)
             if out.status is Status.SUCCESS:
                 self._motion_done(now, pose)
             elif out.status is Status.FAILURE:
@@ -273,11 +281,20 @@ class MissionRunner:
 
     # -- phases --------------------------------------------------------------------------------
     def _goal(self) -> Goal:
+        """The axle-centre pose that puts the chamber on the waypoint."""
         wp = self.waypoint
-        return Goal(Pose(wp.x, wp.y, wp.yaw), wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, wp.reverse)
+        return Goal(axle_goal(self.robot, wp), wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, wp.reverse)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
-        self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
+        if self.nav.planner is not None and pose is not None:
+            behaviour = self.nav.begin(now, pose)
+            if behaviour is None:  # no leg fits from here: never driven, the failure rule decides
+                self.behaviour = None
+                self._motion_failed(now, pose, planned=False)
+                return
+            self.behaviour = behaviour
+        else:
+            self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
         if pose is not None:
             self.behaviour.start(now, pose)
         self._pending_start = pose is None
@@ -286,16 +303,21 @@ class MissionRunner:
         if self.state == m.NAVIGATE:
             previous = self.behaviour.previous
             self._fire("arrived", m.PARK, "within the handover radius")
-            self.behaviour = PrecisionPark(self._goal(), self.limits, park_config(self.robot))
+            self.behaviour = self.nav.park() or PrecisionPark(self._goal(), self.limits, park_config(self.robot))
             self.behaviour.start(now, pose, previous)
             return
         wp, result = self.waypoint, self.results[self.index]
         result.arrived, result.time_s, result.attempts = True, now, self.attempt + 1
-        result.park_error_est_m = math.hypot(pose.x - wp.x, pose.y - wp.y)
+        goal = self._goal().pose
+        cx, cy = chamber_at(self.robot, pose)  # the errors are the chamber's; the axle's beside them
+        result.park_error_est_m = math.hypot(cx - wp.x, cy - wp.y)
+        result.park_error_axle_est_m = math.hypot(pose.x - goal.x, pose.y - goal.y)
         result.park_error_est_deg = abs(math.degrees(wrap(pose.yaw - wp.yaw)))
         if self.truth is not None:
             true = self.truth()
-            result.park_error_true_m = math.hypot(true.x - wp.x, true.y - wp.y)
+            tx, ty = chamber_at(self.robot, true)
+            result.park_error_true_m = math.hypot(tx - wp.x, ty - wp.y)
+            result.park_error_axle_true_m = math.hypot(true.x - goal.x, true.y - goal.y)
             result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
         result.position_sigma_m = self.position_sigma
         self.measure_flags = {"gps_operator_shift"} if self.operator_shift else set()
@@ -305,11 +327,12 @@ class MissionRunner:
         self._resume_task = None
         self._start_task(now, pose, "parked")
 
-    def _motion_failed(self, now: float, pose: Pose) -> None:
+    def _motion_failed(self, now: float, pose: Pose, planned: bool = True) -> None:
         wp = self.waypoint
         if self.attempt < wp.retries:
             self.attempt += 1
-            self._fire("retry", m.NAVIGATE, f"attempt {self.attempt + 1} at {wp.id}")
+            self._fire("retry", m.NAVIGATE, f"attempt {self.attempt + 1} at {wp.id}"
+                                            + ("" if planned else ": no leg fitted"))
             self._begin_navigate(now, pose)
         elif wp.on_exhausted == "skip":
             self._fire("skip", m.NEXT, f"{wp.id} skipped after {self.attempt + 1} attempts")

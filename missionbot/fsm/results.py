@@ -17,6 +17,9 @@ class WaypointResult:
     park_error_est_deg: float | None = None
     park_error_true_m: float | None = None
     park_error_true_deg: float | None = None
+    # park_error_* are the chamber's (the waypoint is where it lands); these are the axle centre's
+    park_error_axle_est_m: float | None = None
+    park_error_axle_true_m: float | None = None
     attempts: int = 0
     position_sigma_m: float | None = None  # the estimator's 1σ when parked
     flags: list = field(default_factory=list)

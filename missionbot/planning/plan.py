@@ -148,3 +148,27 @@ class MissionPlanner:
             pose, previous = leg.rollout.end, wp.id
         plan.planning_s = time.monotonic() - t0
         return plan
+
+
+def refuse_unreachable(mission, robot, planner: MissionPlanner | None = None) -> MissionPlanner:
+    """Raise ``file:line: waypoints[i]: why`` for the first plot that cannot be reached at all."""
+    from ..yamlsource import ConfigError
+
+    planner = planner or MissionPlanner(mission, robot)
+    problems = planner.problems()
+    if problems:
+        p = problems[0]
+        where = f"waypoints[{p.index}]"
+        more = f" (and {len(problems) - 1} more: {', '.join(q.id for q in problems[1:])})" if len(problems) > 1 else ""
+        raise ConfigError(mission.source, mission.lines.get(where, 1), where, p.message + more)
+    return planner
+
+
+def ordered(mission, planner: MissionPlanner, start: Pose):
+    """The mission with its waypoints in the planned order (`order: shortest`), else as given."""
+    import dataclasses
+
+    order = planner.order(start)
+    if order == list(range(len(mission.waypoints))):
+        return mission, order
+    return dataclasses.replace(mission, waypoints=tuple(mission.waypoints[i] for i in order)), order

@@ -1,0 +1,74 @@
+# The field robot with its chamber 0.5 m ahead of the axle (a waypoint is where the chamber lands).
+name: field-chamber
+geometry:
+  wheel_separation_m: 1.20
+  wheel_radius_m: 0.30
+  gear_ratio: 20.0
+  front_m: 0.9               # the footprint, from the axle centre (or length_m centred on it)
+  rear_m: 0.6
+  width_m: 1.4
+can:
+  spec: sim                  # or slcan:/dev/ttyACM0@500000, socketcan:can0, pcan:PCAN_USBBUS1 ...
+  master_node_id: 100
+  left:  {node_id: 1, motor_direction: 1}
+  right: {node_id: 2, motor_direction: -1}   # mirrored motor: positive rpm drives backwards
+  eds: gen4.eds
+  pdo_mapping: write         # "read" when the controller's mapping is locked (access level)
+  command_rate_hz: 20
+  node_heartbeat_ms: 100
+  master_heartbeat_ms: 100
+  controller_consumer_ms: 300
+  heartbeat_consumer_ms: 250
+  feedback_timeout_ms: 250
+limits:
+  max_speed_mps: 1.5
+  max_accel_mps2: 0.8
+  max_yaw_rate_rps: 0.8
+  max_yaw_accel_rps2: 1.5
+  motor_current_a: 250
+chamber:
+  node: right
+  output: 2
+  travel_s: 4.0
+  timeout_s: 10.0
+  volume_m3: 0.05            # effective headspace
+  area_m2: 0.25              # soil it covers
+  dead_band_s: 5             # after closure, not used for the flux
+  air_temperature_c: 15.0    # of the chamber air (the analyzer's CAVITY_T/P are its cell's)
+  air_pressure_kpa: 101.325
+  offset_m: [0.5, 0.0]       # chamber centre, forward and left of the axle: a waypoint is where it lands
+gps:
+  device: sim                # e.g. /dev/ttyUSB0@115200 (Septentrio PolaRx2), socket://127.0.0.1:5017
+  grade: rtk_fixed           # rtk_fixed | rtk_float | dgps | standalone: validate warns of tolerances below it
+  allow_missing_checksum: false
+  max_hdop: 20.0
+  lever_arm_m: [0.0, 0.0]    # antenna position, forward and left of the axle centre
+imu:
+  device: sim                # e.g. /dev/ttyUSB1@115200 (3DM-GX3-25)
+  mode: euler_rates
+  yaw_offset_deg: 0.0
+  declination_deg: 0.0
+gas:
+  device: sim                # e.g. /dev/ttyUSB2@9600 or socket://192.168.1.20:7000; none: measure is a timer
+  model: LI-7820
+  gas: N2O
+  precision_ppb: 0.4         # 1σ at 1 s, for the detection limit
+  timeout_s: 3.0             # silent this long during a measurement: hold, and the measure_interrupted rule
+pad:
+  device: sim                # e.g. /dev/input/event5 (Xbox 360 pad on evdev)
+  dead_zone: 0.12
+  enable_button: lb          # hold to drive by hand
+  turbo_button: rb
+  linear_scale: 0.6
+  angular_scale: 0.6
+navigation:                  # Park & Kuipers gains and precision parking
+  k1: 1.0
+  k2: 3.0
+  k3: 0.8                    # 1/m: speed slope near the goal
+  beta: 0.1
+  lam: 2.0
+  handover_radius_m: 0.3
+  initial_rotation: false    # turn on the spot toward the line of sight for goals behind
+  park_speed_mps: 0.25
+  settle_s: 1.0
+  staging_m: 1.0
