@@ -85,10 +85,14 @@ def execute(spec: CampaignSpec, task: RunTask, keep: Path | None = None) -> dict
             robot = apply_params(load_robot(spec.robot), task.params)
             scenario = load_scenario(paths["scenario"])
             pad = load_pad_script(scenario.pad, robot.pad) if scenario.pad else None
-            summary = run_mission(load_mission(paths["mission"]), robot, RunOptions(
+            mission = load_mission(paths["mission"])
+            from ..trials.footprint import FootprintChecker
+
+            truth = FootprintChecker.of(mission, robot)  # boundary, keep_out, plot_trampled: every physics step
+            summary = run_mission(mission, robot, RunOptions(
                 db=str(folder / "journal.db"), seed=task.seed, scenario=scenario, pad_script=pad,
                 max_sim_s=spec.max_sim_s, record=keep is not None, record_path=str(folder / "run.rrd"),
-                observer=observer))
+                observer=observer, truth_observer=truth.observe))
             records = _records(folder / "journal.db")
         except Exception as exc:  # an uncaught exception is itself a violation: the run is kept
             result.update(outcome="failed", sim_time_s=None, error=f"{type(exc).__name__}: {exc}",
@@ -98,7 +102,7 @@ def execute(spec: CampaignSpec, task: RunTask, keep: Path | None = None) -> dict
     result.update(outcome=summary["outcome"], sim_time_s=summary["sim_time_s"],
                   estimator=summary["estimator"], waypoints=summary["waypoints"],
                   error=summary.get("error"), events=len(summary.get("events", [])))
-    result["violations"] = violations(summary, records, one_wheel)
+    result["violations"] = violations(summary, records, one_wheel) + truth.violations()
     if keep is not None:
         (keep / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return result

@@ -35,7 +35,8 @@ class RandomPlots:
                                                           {"x": 20, "y": 20}, {"x": -2, "y": 20}])
     measure_s: float = 10.0
     min_spacing_m: float = 3.0
-    margin_m: float = 3.0  # plots this far inside the boundary: room to stage and turn without leaving it
+    margin_m: float = 1.0  # plots at least this far inside the boundary (the planner finds the room to park)
+    keep_outs: int = 2  # small rectangles (a tree, a station) the robot must keep off
 
     def validate(self):
         if not 1 <= self.n <= 50:
@@ -195,20 +196,52 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
     """N plots inside the boundary polygon, at least min_spacing_m apart, each with a heading."""
     poly = [(p["x"], p["y"]) for p in cfg.boundary]
     xs, ys = [p[0] for p in poly], [p[1] for p in poly]
+    keep_outs = []
+    for _ in range(cfg.keep_outs * 50):
+        if len(keep_outs) == cfg.keep_outs:
+            break
+        x, y, w, h = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys)), rng.uniform(0.5, 2), rng.uniform(0.5, 2)
+        if all(_inside(poly, cx, cy) and _edge_distance(poly, cx, cy) >= 2.0 for cx, cy in ((x, y), (x + w, y + h))):
+            keep_outs.append((x, y, w, h))
+    planner = _plot_checker(cfg, poly, keep_outs)
     plots = []
     for _ in range(cfg.n * 200):
         if len(plots) == cfg.n:
             break
         x, y = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
-        if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots):
-            plots.append((x, y, rng.choice([0, 90, 180, 270]) + rng.uniform(-20, 20) % 360))
+        heading = rng.uniform(0, 360)  # facing any way, out of the field too
+        if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m \
+                and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots) \
+                and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
+                        for kx, ky, w, h in keep_outs) and planner(x, y, heading):
+            plots.append((x, y, heading))
     lines = [f"name: {name}", f"defaults: {{speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, "
              f"measure_s: {cfg.measure_s}}}", "boundary: [" + ", ".join(f"{{x: {x}, y: {y}}}" for x, y in poly) + "]",
              "waypoints:"]
+    if keep_outs:
+        lines.insert(3, "keep_out: [" + ", ".join(
+            f"[{{x: {x:.2f}, y: {y:.2f}}}, {{x: {x + w:.2f}, y: {y:.2f}}}, {{x: {x + w:.2f}, y: {y + h:.2f}}}, "
+            f"{{x: {x:.2f}, y: {y + h:.2f}}}]" for x, y, w, h in keep_outs) + "]")
     for i, (x, y, heading) in enumerate(plots):
         lines.append(f"  - {{id: plot-{i + 1}, x: {x:.3f}, y: {y:.3f}, heading_deg: {heading % 360:.1f}, "
                      f"tasks: [lower_chamber, measure, raise_chamber]}}")
     return "\n".join(lines) + "\n"
+
+
+def _plot_checker(cfg: RandomPlots, poly, keep_outs):
+    """plot_fits(x, y, heading_deg): the default robot can park there and approach it (the planner's check)."""
+    from ..mission import Mission, Waypoint, compass_deg_to_yaw
+    from ..planning.plan import MissionPlanner
+
+    robot = load_robot()
+    rects = tuple(((x, y), (x + w, y), (x + w, y + h), (x, y + h)) for x, y, w, h in keep_outs)
+
+    def fits(x: float, y: float, heading: float) -> bool:
+        wp = Waypoint("p", x, y, compass_deg_to_yaw(heading), 1.0, 0.05, math.radians(2.0), ())
+        mission = Mission("check", "", (wp,), None, tuple(poly), keep_outs=rects)
+        return not MissionPlanner(mission, robot).problems()
+
+    return fits
 
 
 def _edge_distance(poly, x, y) -> float:
