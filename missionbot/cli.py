@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import cli_campaign, cli_can, cli_flux, cli_sensors
+from . import cli_campaign, cli_can, cli_flux, cli_plan, cli_sensors
 from .config import load_robot
 from .drivers.can_spec import CanSpecError
 from .yamlsource import ConfigError
@@ -86,6 +86,7 @@ def _parser() -> argparse.ArgumentParser:
     cli_sensors.add_parsers(sub)
     cli_flux.add_parser(sub)
     cli_campaign.add_parser(sub)
+    cli_plan.add_parser(sub)
     return parser
 
 
@@ -335,6 +336,8 @@ def main(argv: list[str] | None = None) -> int:
             return cli_flux.run(args)
         if args.command == "campaign":
             return cli_campaign.run(args)
+        if args.command == "plan":
+            return cli_plan.run(args)
         if args.command == "can":
             return cli_can.run(args, load_robot(args.robot))
     except ConfigError as exc:
