@@ -20,6 +20,7 @@ logger = logging.getLogger(__name__)
 
 STAGING_CHOICES_M = (2.0, 1.5, 1.0, 0.7, 0.5, 0.35)  # staging distances tried, capped to the configured one ×2
 SWEEP_PAD_M = 0.04  # the footprint moves up to this between two checked control steps
+GRAPH_SLACK_M = SWEEP_PAD_M + 0.06  # graph vertices this much further in: the pad, and the line's small wander
 
 
 @dataclass(frozen=True)
@@ -160,13 +161,14 @@ class LegPlanner:
         yield Leg(target.id, "direct", target.reverse)  # the Park & Kuipers approach, as without a field
         fp = self.footprint
         wanted = 2.0 * self.park_cfg.staging_m
-        for reverse in (target.reverse, not target.reverse):
-            direction = -1.0 if reverse else 1.0
-            for d in sorted({min(wanted, c) for c in STAGING_CHOICES_M}, reverse=True):
+        # the longest staging that fits first (more line to align on), backing in where that is what fits
+        for d in sorted({min(wanted, c) for c in STAGING_CHOICES_M}, reverse=True):
+            for reverse in (target.reverse, not target.reverse):
+                direction = -1.0 if reverse else 1.0
                 sx, sy = goal.x - direction * d * math.cos(goal.yaw), goal.y - direction * d * math.sin(goal.yaw)
                 if not self.fits(np.array([[sx, sy, goal.yaw]]), exclude):
                     continue
-                for radius in (fp.half_width, fp.circumradius):
+                for radius in (fp.half_width + GRAPH_SLACK_M, fp.circumradius + GRAPH_SLACK_M):
                     graph = self.graph(exclude, radius)
                     path = graph.path((start.x, start.y), (sx, sy))
                     if path is not None:

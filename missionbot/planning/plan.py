@@ -12,7 +12,7 @@ import numpy as np
 from ..messages import Pose
 from .field import Field, Plot
 from .footprint import Footprint
-from .legs import STAGING_CHOICES_M, Leg, LegPlanner, Target
+from .legs import GRAPH_SLACK_M, STAGING_CHOICES_M, Leg, LegPlanner, Target
 from .order import cost_matrix, route_length, shortest_order
 
 logger = logging.getLogger(__name__)
@@ -122,7 +122,7 @@ class MissionPlanner:
         wps = self.mission.waypoints
         if self.mission.order != "shortest" or len(wps) < 3:
             return list(range(len(wps)))
-        graph = self.legs.graph(frozenset(), self.footprint.half_width)
+        graph = self.legs.graph(frozenset(), self.footprint.half_width + GRAPH_SLACK_M)
         goals = [self.legs.goal_of(target_of(wp)) for wp in wps]
         costs = cost_matrix(graph, [(start.x, start.y)] + [(g.x, g.y) for g in goals])
         order = [k - 1 for k in shortest_order(costs, time_limit_s=min(10.0, 0.5 + 0.02 * len(wps)))]

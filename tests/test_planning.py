@@ -1,0 +1,237 @@
+"""Field-aware planning: legs that stay inside (checked independently of the planner by the truth
+checker on the rolled-out poses), the reverse approach, capped staging, the OR-Tools order, and the
+mission keys and robot geometry refused with file:line: field."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from missionbot.behaviors.base import Goal
+from missionbot.behaviors.goto import approach_config, motion_limits, park_config
+from missionbot.behaviors.park import PrecisionPark
+from missionbot.behaviors.leg import PlannedApproach
+from missionbot.cli import main
+from missionbot.config import load_robot
+from missionbot.messages import Pose
+from missionbot.mission import load_mission
+from missionbot.planning.plan import MissionPlanner, target_of
+from missionbot.planning.rollout import roll
+from missionbot.trials.footprint import FootprintChecker
+from missionbot.yamlsource import ConfigError
+
+ROOT = Path(__file__).resolve().parent.parent
+FIELD_WKT = ROOT.parent / "shared" / "data" / "fields" / "nl_field_188.wkt"
+
+
+def write(tmp_path, text, name="m.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def truth_check(mission, robot, legs, exclude_previous=True):
+    """The truth checker (not the planner's own field) over every rolled-out pose of every leg."""
+    checker = FootprintChecker.of(mission, robot)
+    previous = None
+    for leg in legs:
+        allowed = frozenset({leg.target} | ({previous} if previous else set()))
+        for x, y, yaw in leg.rollout.poses:
+            checker.check(0.0, x, y, yaw, allowed)
+        previous = leg.target
+    return checker
+
+
+def test_the_field_plan_keeps_the_footprint_inside_off_keep_outs_and_plots():
+    robot, mission = load_robot(), load_mission(ROOT / "missions" / "field.yaml")
+    planner = MissionPlanner(mission, robot)
+    plan = planner.plan(Pose(0.0, 0.0, 0.0))
+    assert not plan.problems and len(plan.legs) == 5
+    assert sorted(plan.order) == sorted(wp.id for wp in mission.waypoints)
+    checker = truth_check(mission, robot, plan.legs)
+    assert checker.counts == {}, checker.violations()
+    assert plan.min_clearance()["boundary_m"] >= mission.margin_m
+
+
+EDGE = """name: edge
+boundary: [{x: -3, y: -6}, {x: 12, y: -6}, {x: 12, y: 6}, {x: -3, y: 6}]
+waypoints:
+  - {id: by-the-edge, x: 10.0, y: 0.0, heading_deg: 270, tasks: [lower_chamber, measure, raise_chamber]}
+"""
+
+
+def test_a_direct_approach_that_would_leave_the_field_is_replanned_not_driven(tmp_path):
+    robot, mission = load_robot(), load_mission(write(tmp_path, EDGE))
+    planner = MissionPlanner(mission, robot)
+    wp = mission.waypoints[0]
+    # what the Park & Kuipers law alone would drive (facing east to a plot 2 m from the edge, facing west)
+    goal = Goal(planner.legs.goal_of(target_of(wp)), wp.tolerance_m, wp.tolerance_rad, 1.0)
+    direct = roll(PlannedApproach(goal, motion_limits(robot), approach_config(robot)), Pose(0.0, 0.0, 0.0))
+    park = PrecisionPark(goal, motion_limits(robot), park_config(robot))
+    park.start(direct.time_s, direct.end)
+    parked = roll(park, direct.end, started=True, t0=direct.time_s)
+    checker = FootprintChecker.of(mission, robot)
+    for x, y, yaw in np.vstack([direct.poses, parked.poses]):
+        checker.check(0.0, x, y, yaw, frozenset({wp.id}))
+    assert checker.counts.get("boundary"), "the unplanned approach was meant to leave the field"
+    leg = planner.legs.plan(Pose(0.0, 0.0, 0.0), target_of(wp))
+    assert leg is not None and leg.kind == "path" and leg.tried > 1
+    assert truth_check(mission, robot, [leg]).counts == {}
+
+
+def test_a_plot_facing_away_from_the_edge_is_approached_in_reverse_with_a_capped_staging(tmp_path):
+    text = EDGE.replace("x: 10.0, y: 0.0, heading_deg: 270", "x: 10.7, y: 0.0, heading_deg: 270")
+    robot, mission = load_robot(), load_mission(write(tmp_path, text))
+    planner = MissionPlanner(mission, robot)
+    assert not planner.problems()
+    leg = planner.legs.plan(Pose(0.0, 0.0, 0.0), target_of(mission.waypoints[0]))
+    # facing west with its back 1.3 m from the east edge: staged in front of the plot, backed in
+    assert leg is not None and leg.reverse
+    assert truth_check(mission, robot, [leg]).counts == {}
+    end = leg.rollout.end
+    assert math.hypot(end.x - 10.7, end.y) < 0.05
+
+
+ZIGZAG = """name: zigzag
+boundary: [{x: -3, y: -3}, {x: 40, y: -3}, {x: 40, y: 12}, {x: -3, y: 12}]
+order: ORDER
+waypoints:
+  - {id: p1, x: 30, y: 0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}
+  - {id: p2, x: 5, y: 8, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}
+  - {id: p3, x: 35, y: 8, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}
+  - {id: p4, x: 10, y: 0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}
+"""
+
+
+def test_order_shortest_plans_a_shorter_route_than_as_given(tmp_path):
+    robot = load_robot()
+    plans = {}
+    for order in ("as_given", "shortest"):
+        mission = load_mission(write(tmp_path, ZIGZAG.replace("ORDER", order), f"{order}.yaml"))
+        planner = MissionPlanner(mission, robot)
+        plans[order] = planner.plan(Pose(0.0, 0.0, 0.0))
+    assert plans["as_given"].order == ["p1", "p2", "p3", "p4"]
+    assert plans["shortest"].order == ["p4", "p2", "p3", "p1"] or plans["shortest"].order[0] in ("p4", "p2")
+    assert plans["shortest"].length_m < 0.8 * plans["as_given"].length_m
+
+
+@pytest.mark.parametrize("change, field, why", [
+    ("x: 10.0, y: 0.0, heading_deg: 270", "waypoints[0]", "outside the field boundary"),
+    ("keep_out", "waypoints[0]", "inside keep_out[0]"),
+    ("near", "waypoints[1]", "closer than plot_clearance_m"),
+])
+def test_validate_refuses_a_plot_that_cannot_be_parked_on_naming_it(tmp_path, capsys, change, field, why):
+    text = EDGE
+    if change.startswith("x:"):
+        text = EDGE.replace(change, "x: 11.5, y: 0.0, heading_deg: 90")
+    elif change == "keep_out":
+        text = EDGE.replace("waypoints:", "keep_out: [[{x: 9, y: -1}, {x: 11, y: -1}, {x: 11, y: 1}, {x: 9, y: 1}]]\n"
+                            "waypoints:")
+    else:
+        text = EDGE + "  - {id: too-near, x: 10.0, y: 0.3, heading_deg: 0, tasks: [lower_chamber, measure, raise_chamber]}\n"
+    path = write(tmp_path, text)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    line = text.splitlines().index(next(l for l in text.splitlines() if "id: " in l and
+                                        (field == "waypoints[0]" or "too-near" in l))) + 1
+    assert f"{path}:{line}: {field}: " in err and why in err, err
+
+
+def test_run_refuses_an_unreachable_plot_before_anything_moves(tmp_path):
+    path = write(tmp_path, EDGE.replace("x: 10.0, y: 0.0, heading_deg: 270", "x: 11.5, y: 0.0, heading_deg: 90"))
+    out = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(path), "--no-record",
+                          "--db", str(tmp_path / "j.db")], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert out.returncode == 2
+    assert f"{path}:4: waypoints[0]: by-the-edge: parked there the robot would stand outside" in out.stderr
+    assert not (tmp_path / "j.db").exists()  # refused before the journal, the bus or the wheels
+
+
+@pytest.mark.parametrize("text, field, line", [
+    ("order: nearest\n", "order", 2),
+    ("keep_out: [[{x: 1, y: 1}, {x: 2, y: 1}]]\n", "keep_out[0]", 2),
+    ("margin_m: -1\n", "margin_m", 2),
+    ("keep_out: [[{lat: 59.1, lon: 10.1}, {x: 2, y: 1}, {x: 2, y: 2}]]\n", "keep_out[0][0]", 2),
+])
+def test_mission_planning_keys_are_checked_with_file_line_field(tmp_path, text, field, line):
+    path = write(tmp_path, "name: keys\n" + text +
+                 "waypoints:\n  - {id: a, x: 1, y: 1, heading_deg: 0}\n")
+    with pytest.raises(ConfigError) as err:
+        load_mission(path)
+    assert f"{path}:{line}: {field}" in str(err.value), str(err.value)
+
+
+def test_robot_geometry_and_chamber_offset_are_checked(tmp_path):
+    base = (ROOT / "robots" / "field.yaml").read_text()
+    (tmp_path / "gen4.eds").write_text((ROOT / "robots" / "gen4.eds").read_text())
+    bad = base.replace("  front_m: 0.9 ", "  length_m: 1.5\n  front_m: 0.9 ")
+    path = write(tmp_path, bad, "robot.yaml")
+    with pytest.raises(ConfigError, match=r"geometry.length_m: give length_m or front_m/rear_m"):
+        load_robot(path)
+    path = write(tmp_path, base.replace("offset_m: [0.0, 0.0]", "offset_m: [0.5]"), "robot2.yaml")
+    with pytest.raises(ConfigError, match=r"robot2.yaml:\d+: chamber.offset_m: must be \[forward, left\]"):
+        load_robot(path)
+    robot = load_robot(ROOT / "robots" / "field-chamber.yaml")
+    assert robot.chamber.offset_m == [0.5, 0.0] and robot.geometry.front == 0.9 and robot.geometry.width == 1.4
+
+
+def test_the_plan_command_prints_the_route_and_draws_it(tmp_path, capsys):
+    png = tmp_path / "field.png"
+    assert main(["plan", "missions/field.yaml", "--png", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "field: 5 legs" in out and "smallest clearance: boundary" in out
+    assert png.stat().st_size > 20000
+    assert main(["plan", "missions/field.yaml", "--json"]) == 0
+    import json
+
+    plan = json.loads(capsys.readouterr().out)
+    assert plan["order"][0] != "plot-a" and len(plan["legs"]) == 5  # shortest from the start, not the file's
+    assert all(leg["length_m"] > 0 and leg["time_s"] > 0 for leg in plan["legs"])
+
+
+@pytest.mark.skipif(not FIELD_WKT.exists(), reason="../shared/data/fields is absent")
+def test_a_real_non_convex_field_plots_near_its_notch_and_edges(tmp_path):
+    from shapely import wkt
+    from shapely.geometry import Point
+
+    from missionbot.estimation.geodesy import LocalFrame
+
+    field = wkt.loads(FIELD_WKT.read_text())
+    lat0, lon0 = field.centroid.y, field.centroid.x
+    frame = LocalFrame(lat0, lon0)
+    local = [frame.to_local(lat, lon) for lon, lat in field.exterior.coords[:-1]]
+    from shapely.geometry import Polygon
+
+    poly = Polygon(local)
+    # plots 2 m inside edges next to the notch's vertices, facing out of the field (toward the edge)
+    plots = []
+    for (ax, ay), (bx, by) in [(local[13], local[14]), (local[11], local[12]), (local[14], local[15])]:
+        mx, my = (ax + bx) / 2, (ay + by) / 2
+        nx, ny = -(by - ay), bx - ax
+        n = math.hypot(nx, ny)
+        nx, ny = nx / n, ny / n
+        if not poly.contains(Point(mx + nx, my + ny)):
+            nx, ny = -nx, -ny
+        heading = (90 - math.degrees(math.atan2(-ny, -nx))) % 360  # compass, toward the edge
+        plots.append((mx + 2.0 * nx, my + 2.0 * ny, heading))
+    lines = [f"name: nl-188", f"datum: {{lat: {lat0}, lon: {lon0}}}",
+             "boundary: [" + ", ".join(f"{{lat: {lat}, lon: {lon}}}" for lon, lat in field.exterior.coords[:-1]) + "]",
+             "order: shortest", "waypoints:"]
+    lines += [f"  - {{id: p{i}, x: {x:.2f}, y: {y:.2f}, heading_deg: {h:.1f}, tasks: [lower_chamber, measure, "
+              "raise_chamber]}" for i, (x, y, h) in enumerate(plots)]
+    lines.append(f"  - {{id: in-the-notch, x: {(local[13][0] + local[15][0]) / 2 + 10:.2f}, "
+                 f"y: {(local[13][1] + local[15][1]) / 2:.2f}, heading_deg: 0}}")
+    notch = lines[-1]
+    path = write(tmp_path, "\n".join(lines[:-1]) + "\n")
+    robot, mission = load_robot(), load_mission(path)
+    inner = poly.buffer(-5.0).representative_point()  # the centroid lies in the notch: start well inside
+    plan = MissionPlanner(mission, robot).plan(Pose(inner.x, inner.y, 0.0))
+    assert not plan.problems and len(plan.legs) == 3
+    assert truth_check(mission, robot, plan.legs).counts == {}
+    # the same field with a waypoint in the notch (outside the field): refused
+    bad = write(tmp_path, "\n".join(lines) + "\n", "notch.yaml")
+    assert not poly.contains(Point(*map(float, (notch.split("x: ")[1].split(",")[0],
+                                                 notch.split("y: ")[1].split(",")[0]))))
+    with pytest.raises(ConfigError, match=r"notch.yaml:\d+: waypoints\[3\]: in-the-notch lies outside"):
+        load_mission(bad)
