@@ -58,7 +58,11 @@ class Leg:
     def as_json(self) -> dict:
         return {"to": self.target, "kind": self.kind, "reverse": self.reverse, "length_m": round(self.length_m, 2),
                 "time_s": round(self.time_s, 1), "vias": len(self.vias),
-                "staging_m": self.staging_m, "clearance": {k: (None if v is None else round(v, 3))
+                "staging_m": self.staging_m,
+                "path": [] if self.rollout is None else [[round(float(x), 2), round(float(y), 2)]
+                                                          for x, y, _ in self.rollout.poses[::10]] +
+                [[round(float(self.rollout.poses[-1][0]), 2), round(float(self.rollout.poses[-1][1]), 2)]],
+                "clearance": {k: (None if v is None else round(v, 3))
                                                             for k, v in self.clearance.items()}}
 
 

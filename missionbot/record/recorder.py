@@ -247,6 +247,11 @@ class Recorder:
         if self.estimate:
             self.rec.log("world/path/estimate", rr.LineStrips2D([_xy(self.estimate)], colors=ESTIMATE_COLOUR,
                                                                 radii=0.02))
+        planned = [leg["path"] for leg in (summary.get("plan") or {}).get("legs", []) if leg.get("path")]
+        if planned:  # the planned path beside the driven one
+            self.rec.log("world/path/planned", rr.LineStrips2D(planned, colors=(120, 120, 255), radii=0.02))
+        for k, polygon in enumerate(getattr(mission, "keep_outs", ())):
+            self.rec.log(f"world/keep_out/{k}", rr.LineStrips2D([list(polygon) + [polygon[0]]], colors=(255, 140, 0)))
         parked = [(wp, r) for wp, r in zip(mission.waypoints, summary["waypoints"]) if r["arrived"]]
         if parked:
             self.rec.log("world/parking", rr.Points2D(

@@ -101,6 +101,10 @@ def plot(summary: dict, recording: Path | None, png: Path) -> None:
         for row in data.get("/world/parking", []):
             for (x, y), label in zip(row["Points2D:positions"], row.get("Points2D:labels") or []):
                 ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, -12), fontsize=7, color="tab:green")
+    for i, leg in enumerate((summary.get("plan") or {}).get("legs", [])):
+        if leg.get("path"):
+            ax.plot([p[0] for p in leg["path"]], [p[1] for p in leg["path"]], color="tab:purple", lw=0.8, ls=":",
+                    label="planned path" if i == 0 else None)
     _flux_map(fig, ax, summary, recording_waypoints(recording))
     for i, wp in enumerate(curves[:6]):
         _curve(fig.add_subplot(grid[i, 1]), wp)
