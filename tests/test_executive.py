@@ -215,23 +215,26 @@ def test_after_leaving_the_boundary_an_acknowledge_lets_the_operator_drive_back(
     from missionbot.sim.pad import PadStep
 
     mission = tmp_path / "fenced.yaml"
+    # the planner keeps a planned approach inside (the plots have room to park), so the crossing is the
+    # operator's: B, then the stick forward out of the field (east, as the robot starts)
     mission.write_text("name: fenced\nboundary: [{x: -1, y: -1}, {x: 6.4, y: -1}, {x: 6.4, y: 6}, {x: -1, y: 6}]\n"
-                       "waypoints:\n  - {id: p1, x: 6.0, y: 0.0, heading_deg: 90}\n"
-                       "  - {id: p2, x: 6.0, y: 5.0, heading_deg: 0}\n")
+                       "waypoints:\n  - {id: p1, x: 3.0, y: 1.0, heading_deg: 90}\n"
+                       "  - {id: p2, x: 3.0, y: 4.0, heading_deg: 0}\n")
     modes = []
 
     def observer(now, session, executive):
         modes.append((now, executive.mode.state))
 
-    pad = [PadStep(at_s=0.0, press="x")]
+    out = [PadStep(at_s=0.0, press="x"), PadStep(at_s=0.5, press="b"),
+           PadStep(at_s=1.0, hold=["lb"], left_y=1.0, duration_s=14.0)]
     summary = run_mission(load_mission(mission), load_robot(), RunOptions(
-        db=str(tmp_path / "j.db"), record=False, max_sim_s=40.0, observer=observer, pad_script=pad))
+        db=str(tmp_path / "j.db"), record=False, max_sim_s=20.0, observer=observer, pad_script=out))
     left = [f for f in summary["faults"] if f["text"] == "left the field boundary"]
-    if not left:
-        pytest.skip("the approach stayed inside this boundary")
+    assert left, "driven out by hand, the robot must leave the boundary"
     t_out = left[0]["t_s"]
-    pad = [PadStep(at_s=0.0, press="x"), PadStep(at_s=t_out + 3.0, press="start"),
-           PadStep(at_s=t_out + 3.5, press="b"), PadStep(at_s=t_out + 4.0, hold=["lb"], left_y=0.0, duration_s=3.0)]
+    pad = out[:2] + [PadStep(at_s=1.0, hold=["lb"], left_y=1.0, duration_s=t_out - 0.9),
+                     PadStep(at_s=t_out + 3.0, press="start"), PadStep(at_s=t_out + 3.5, press="b"),
+                     PadStep(at_s=t_out + 4.0, hold=["lb"], left_y=0.0, duration_s=3.0)]
     modes.clear()
     summary = run_mission(load_mission(mission), load_robot(), RunOptions(
         db=str(tmp_path / "j2.db"), record=False, max_sim_s=t_out + 8.0, observer=observer, pad_script=pad))

@@ -36,6 +36,9 @@ class Field:
         self.margin = margin_m
         inner = self.boundary.buffer(-margin_m) if margin_m > 0 else self.boundary
         self.allowed = shapely.difference(inner, shapely.union_all(self.keep_outs)) if self.keep_outs else inner
+        self.hard = shapely.difference(self.boundary, shapely.union_all(self.keep_outs)) if self.keep_outs \
+            else self.boundary  # what a robot starting inside the margin must still never leave
+        shapely.prepare(self.hard)
         self._discs = {p.id: _disc(p.x, p.y, clearance_m) for p in self.plots if clearance_m > 0}
         self._regions: dict = {}
 

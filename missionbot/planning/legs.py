@@ -76,12 +76,21 @@ class LegPlanner:
     def region(self, exclude):
         return self.field.region(frozenset(exclude))
 
-    def fits(self, poses: np.ndarray, exclude) -> bool:
+    def fits(self, poses: np.ndarray, exclude, grace: bool = False) -> bool:
+        """Every footprint along ``poses`` in the free space. ``grace``: a robot that starts inside the
+        margin (or a clearance disc) may drive out of it: until its first pose in the free space it
+        need only stay inside the boundary and off the keep-outs."""
         region = self.region(exclude)
         polys = self.footprint.polygons(poses)
         if SWEEP_PAD_M > 0:
             polys = shapely.buffer(polys, SWEEP_PAD_M, join_style="mitre")
-        return bool(np.all(shapely.covers(region, polys)))
+        inside = shapely.covers(region, polys)
+        if not grace or inside[0]:
+            return bool(np.all(inside))
+        first = int(np.argmax(inside)) if inside.any() else len(inside)
+        if first == len(inside) or not np.all(inside[first:]):
+            return False
+        return bool(np.all(shapely.covers(self.field.hard, self.footprint.polygons(poses[:first]))))
 
     def graph(self, exclude, radius: float) -> VisibilityGraph:
         key = (frozenset(exclude), round(radius, 3))
@@ -149,7 +158,7 @@ class LegPlanner:
     def _roll(self, leg: Leg, start: Pose, target: Target, exclude) -> Rollout | None:
         approach = self.approach_behaviour(leg, target)
         first = roll(approach, start, max_s=self.approach_cfg.timeout_s)
-        if not first.ok or not self.fits(first.poses, exclude):
+        if not first.ok or not self.fits(first.poses, exclude, grace=True):
             return None
         park = self.park_behaviour(leg, target, exclude)
         park.start(first.time_s, first.end, approach.previous)
