@@ -28,8 +28,8 @@ class VisibilityGraph:
         if len(self.nodes) > 1:
             self._connect()
 
-    def visible(self, a, b) -> bool:
-        return bool(self.check.covers(LineString([a, b])))
+    def visible(self, a, b, check=None) -> bool:
+        return bool((check if check is not None else self.check).covers(LineString([a, b])))
 
     def _connect(self) -> None:
         pts = self.nodes
@@ -44,24 +44,25 @@ class VisibilityGraph:
             if good:
                 self.edges[i][j] = self.edges[j][i] = float(d[i, j])
 
-    def inside(self, p) -> bool:
-        return bool(self.check.covers(Point(p)))
+    def inside(self, p, check=None) -> bool:
+        return bool((check if check is not None else self.check).covers(Point(p)))
 
-    def _links(self, p) -> dict[int, float]:
+    def _links(self, p, check=None) -> dict[int, float]:
         if not len(self.nodes):
             return {}
         lines = shapely.linestrings([[p, q] for q in self.nodes])
-        ok = shapely.covers(self.check, lines)
+        ok = shapely.covers(check if check is not None else self.check, lines)
         return {i: float(math.hypot(*(self.nodes[i] - p))) for i in np.flatnonzero(ok)}
 
-    def path(self, a, b) -> list[tuple[float, float]] | None:
-        """Shortest polyline a → b (both included), or None."""
+    def path(self, a, b, check=None) -> list[tuple[float, float]] | None:
+        """Shortest polyline a → b (both included), or None. ``check``: a looser region for the links of
+        a and b (a leg's own plots open); the graph's own edges hold in every leg."""
         a, b = np.asarray(a, float), np.asarray(b, float)
-        if self.visible(a, b):
+        if self.visible(a, b, check):
             return [tuple(a), tuple(b)]
-        if not (self.inside(a) and self.inside(b)):
+        if not (self.inside(a, check) and self.inside(b, check)):
             return None
-        start, goal = self._links(a), self._links(b)
+        start, goal = self._links(a, check), self._links(b, check)
         if not start or not goal:
             return None
         dist = {i: c for i, c in start.items()}

@@ -71,6 +71,7 @@ class LegPlanner:
         self.field, self.footprint = field_, footprint
         self.limits, self.approach_cfg, self.park_cfg = limits, approach_cfg, park_cfg
         self._graphs: dict = {}
+        self._links: dict = {}
 
     # -- checks --------------------------------------------------------------------------------
     def region(self, exclude):
@@ -93,12 +94,35 @@ class LegPlanner:
         return bool(np.all(shapely.covers(self.field.hard, self.footprint.polygons(poses[:first]))))
 
     def graph(self, exclude, radius: float) -> VisibilityGraph:
-        key = (frozenset(exclude), round(radius, 3))
+        """One graph per radius, in the space with every plot's disc closed (its edges hold on every leg)."""
+        key = round(radius, 3)
         if key not in self._graphs:
-            if len(self._graphs) > 16:
-                self._graphs.clear()
-            self._graphs[key] = VisibilityGraph(self.region(exclude), radius)
+            self._graphs[key] = VisibilityGraph(self.region(frozenset()), radius)
         return self._graphs[key]
+
+    def link_check(self, exclude, radius: float):
+        """Where a leg's ends may link to the graph: the graph's space with the leg's own plots' discs open."""
+        graph = self.graph(frozenset(), radius)
+        opened = [d for pid, d in self.field._discs.items() if pid in exclude]
+        if not opened:
+            return None
+        cached = self._links.get((frozenset(exclude), round(radius, 3)))
+        if cached is not None:
+            return cached
+        key = ("cspace", round(radius, 3))
+        if key not in self._graphs:
+            self._graphs[key] = self.field.allowed.buffer(-(radius - 0.02), quad_segs=2)
+        near = shapely.union_all([d.buffer(radius + 0.1, quad_segs=2) for d in opened])
+        others = [d for pid, d in self.field._discs.items() if pid not in exclude and d.distance(near) < radius + 0.1]
+        extra = shapely.intersection(near, self._graphs[key])
+        if others:
+            extra = shapely.difference(extra, shapely.union_all(others).buffer(radius - 0.02, quad_segs=2))
+        check = shapely.union(graph.check, extra)
+        shapely.prepare(check)
+        if len(self._links) > 32:
+            self._links.clear()
+        self._links[(frozenset(exclude), round(radius, 3))] = check
+        return check
 
     def goal_of(self, target: Target) -> Pose:
         return self.footprint.axle_for(target.x, target.y, target.yaw)
@@ -183,12 +207,13 @@ class LegPlanner:
                     continue
                 for radius in (fp.half_width + GRAPH_SLACK_M, fp.circumradius + GRAPH_SLACK_M):
                     graph = self.graph(exclude, radius)
-                    path = graph.path((start.x, start.y), (sx, sy))
+                    check = self.link_check(exclude, radius)
+                    path = graph.path((start.x, start.y), (sx, sy), check)
                     if path is not None:
                         yield Leg(target.id, "path", reverse, tuple(Via(x, y) for x, y in path[1:]), goal.yaw, d)
                     for back in (1.0, 2.0):  # backing out first, where the start is hemmed in
                         bx, by = start.x - back * math.cos(start.yaw), start.y - back * math.sin(start.yaw)
-                        rest = graph.path((bx, by), (sx, sy))
+                        rest = graph.path((bx, by), (sx, sy), check)
                         if rest is not None:
                             yield Leg(target.id, "path", reverse,
                                       (Via(bx, by, reverse=True),) + tuple(Via(x, y) for x, y in rest[1:]),
