@@ -55,3 +55,22 @@ def test_a_truth_forced_out_of_the_field_is_a_campaign_boundary_violation(tmp_pa
     result = execute(spec, tasks(spec)[0])
     assert any(v.startswith("boundary: ") and "left the boundary" in v for v in result["violations"]), result
     assert not any(v.startswith(("keep_out", "plot_trampled")) for v in result["violations"])
+
+
+def test_the_readme_planning_line_runs_as_written(tmp_path):
+    import shlex
+    import subprocess
+    import sys
+
+    line = next(l.strip() for l in (ROOT / "README.md").read_text().splitlines()
+                if l.strip().startswith("missionbot plan missions/field.yaml"))
+    for name in ("missions", "robots"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    for command in line.split("&&"):
+        argv = shlex.split(command)
+        assert argv[0] == "missionbot"
+        out = subprocess.run([sys.executable, "-m", "missionbot.cli", *argv[1:]], cwd=tmp_path, capture_output=True,
+                             text=True, timeout=300, env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+        assert out.returncode == 0, out.stderr
+    assert (tmp_path / "field.png").stat().st_size > 20000
+    assert "field: completed" in out.stdout and out.stdout.count("arrived, measured") == 5
