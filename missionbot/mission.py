@@ -14,6 +14,7 @@ from .messages import wrap_angle
 from .yamlsource import ConfigError, LocatedDict, bind, load_yaml
 
 TASK_NAMES = ("lower_chamber", "measure", "raise_chamber", "wait")
+SAME_PLOT_M = 0.01  # waypoints this close are one plot visited again
 
 
 def compass_deg_to_yaw(heading_deg: float) -> float:
@@ -300,6 +301,8 @@ def _check_plot_places(file: str, lines: dict, waypoints: list, keep_outs: tuple
             distance = math.hypot(wp.x - other.x, wp.y - other.y)
             if not wp.tasks or not other.tasks:
                 continue  # a waypoint without tasks (a parking spot) is no plot
+            if distance < SAME_PLOT_M:
+                continue  # the same plot again (a series through the day)
             if distance < clearance:
                 raise ConfigError(file, lines[where], where,
                                   f"{wp.id} is {distance:.2f} m from plot {other.id}, closer than "

@@ -235,3 +235,10 @@ def test_a_real_non_convex_field_plots_near_its_notch_and_edges(tmp_path):
                                                  notch.split("y: ")[1].split(",")[0]))))
     with pytest.raises(ConfigError, match=r"notch.yaml:\d+: waypoints\[3\]: in-the-notch lies outside"):
         load_mission(bad)
+
+
+def test_the_same_plot_visited_again_is_no_plot_too_close(tmp_path):
+    text = EDGE + "  - {id: again, x: 10.0, y: 0.0, heading_deg: 270, tasks: [lower_chamber, measure, raise_chamber]}\n"
+    robot, mission = load_robot(), load_mission(write(tmp_path, text))
+    plan = MissionPlanner(mission, robot).plan(Pose(0.0, 0.0, 0.0))
+    assert not plan.problems and [leg.target for leg in plan.legs] == ["by-the-edge", "again"]

@@ -12,7 +12,8 @@ from shapely.geometry import Point, Polygon
 
 logger = logging.getLogger(__name__)
 
-FAR = 1e4  # a field without a boundary: a square this large
+FAR = 1e4
+SAME_PLOT_M = 0.01  # as mission.SAME_PLOT_M  # a field without a boundary: a square this large
 
 
 @dataclass(frozen=True)
@@ -41,10 +42,19 @@ class Field:
         shapely.prepare(self.hard)
         self._discs = {p.id: _disc(p.x, p.y, clearance_m) for p in self.plots if clearance_m > 0}
         self._regions: dict = {}
+        self.same = {p.id: frozenset(q.id for q in self.plots if math.hypot(p.x - q.x, p.y - q.y) < SAME_PLOT_M)
+                     for p in self.plots}  # one plot visited again under other ids
+
+    def opened(self, exclude) -> frozenset:
+        """The plots whose discs a leg between ``exclude`` opens (their own, and the same plot's other visits)."""
+        out = set(exclude)
+        for pid in exclude:
+            out |= self.same.get(pid, frozenset())
+        return frozenset(out)
 
     def region(self, exclude: frozenset = frozenset()):
         """Where the footprint may be on a leg between the plots in ``exclude`` (their discs open)."""
-        key = frozenset(exclude)
+        key = self.opened(exclude)
         if key not in self._regions:
             discs = [d for pid, d in self._discs.items() if pid not in key]
             region = shapely.difference(self.allowed, shapely.union_all(discs)) if discs else self.allowed
@@ -55,6 +65,7 @@ class Field:
         return self._regions[key]
 
     def discs(self, exclude=frozenset()):
+        exclude = self.opened(exclude)
         return [d for pid, d in self._discs.items() if pid not in exclude]
 
     def clearances(self, polygons: np.ndarray, exclude=frozenset()) -> dict:
@@ -63,6 +74,7 @@ class Field:
         union = shapely.union_all(polygons)
         out = {"boundary_m": float(self.boundary.exterior.distance(union)) if self.bounded else None,
                "keep_out_m": min((float(k.distance(union)) for k in self.keep_outs), default=None)}
+        exclude = self.opened(exclude)
         others = [p for p in self.plots if p.id not in exclude]
         out["plots_m"] = min((float(Point(p.x, p.y).distance(union)) for p in others), default=None)
         return out

@@ -103,6 +103,7 @@ class LegPlanner:
     def link_check(self, exclude, radius: float):
         """Where a leg's ends may link to the graph: the graph's space with the leg's own plots' discs open."""
         graph = self.graph(frozenset(), radius)
+        exclude = self.field.opened(exclude)
         opened = [d for pid, d in self.field._discs.items() if pid in exclude]
         if not opened:
             return None

@@ -43,8 +43,9 @@ class FootprintChecker:
             if polygon.intersects(body):
                 found["keep_out"] = f"t={now:.2f}: the true footprint over keep_out[{k}] at ({x:.2f}, {y:.2f})"
         wheels = self.footprint.wheel_polygons(pose)[0]
+        near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
         for pid, px, py in self.plots:
-            if pid in allowed or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
                 continue
             d = float(min(shapely.distance(Point(px, py), wheels)))
             if d < self.clearance_m:
