@@ -36,7 +36,9 @@ class Field:
         self.clearance = clearance_m
         self.margin = margin_m
         inner = self.boundary.buffer(-margin_m) if margin_m > 0 else self.boundary
-        self.allowed = shapely.difference(inner, shapely.union_all(self.keep_outs)) if self.keep_outs else inner
+        # the margin is kept from keep-outs as from the boundary: a tree is no softer than a fence
+        grown = [k.buffer(margin_m, quad_segs=4) for k in self.keep_outs] if margin_m > 0 else self.keep_outs
+        self.allowed = shapely.difference(inner, shapely.union_all(grown)) if self.keep_outs else inner
         self.hard = shapely.difference(self.boundary, shapely.union_all(self.keep_outs)) if self.keep_outs \
             else self.boundary  # what a robot starting inside the margin must still never leave
         shapely.prepare(self.hard)

@@ -91,6 +91,15 @@ class VisibilityGraph:
             chain.append(prev[chain[-1]])
         return [tuple(a)] + [tuple(self.nodes[i]) for i in reversed(chain)] + [tuple(b)]
 
+    def nearest_inside(self, p) -> tuple[tuple[float, float], float]:
+        """``p`` itself where it is in the graph's space, else the nearest point in it and the distance."""
+        from shapely.ops import nearest_points
+
+        if self.inside(p) or self.space.is_empty:
+            return (float(p[0]), float(p[1])), 0.0
+        q = nearest_points(self.space.buffer(-0.01), Point(p))[0]
+        return (q.x, q.y), float(Point(p).distance(q))
+
     def _dijkstra(self, start: dict[int, float]) -> np.ndarray:
         dist = np.full(len(self.nodes), math.inf)
         heap = [(c, i) for i, c in start.items()]

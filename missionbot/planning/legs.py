@@ -100,6 +100,12 @@ class LegPlanner:
             self._graphs[key] = VisibilityGraph(self.region(frozenset()), radius)
         return self._graphs[key]
 
+    def cost_graph(self) -> VisibilityGraph:
+        """For plot order: the field without plot discs (boundary and keep-outs), a small radius."""
+        if "cost" not in self._graphs:
+            self._graphs["cost"] = VisibilityGraph(self.field.allowed, 0.15)
+        return self._graphs["cost"]
+
     def link_check(self, exclude, radius: float):
         """Where a leg's ends may link to the graph: the graph's space with the leg's own plots' discs open."""
         graph = self.graph(frozenset(), radius)

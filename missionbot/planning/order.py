@@ -2,18 +2,12 @@
 from __future__ import annotations
 
 import logging
-import math
 
 import numpy as np
 
 logger = logging.getLogger(__name__)
 
 UNREACHABLE = 10 ** 7  # a cost no route takes where another exists
-
-
-def cost_matrix(graph, points: list[tuple[float, float]]) -> np.ndarray:
-    """Path lengths (m) between every pair of points through the visibility graph."""
-    return graph.matrix(points)
 
 
 def shortest_order(costs: np.ndarray, time_limit_s: float = 2.0) -> list[int]:
@@ -57,4 +51,4 @@ def route_length(costs: np.ndarray, order: list[int]) -> float:
     return float(sum(costs[a, b] for a, b in zip(nodes, nodes[1:])))
 
 
-__all__ = ["cost_matrix", "shortest_order", "route_length", "math"]
+__all__ = ["shortest_order", "route_length"]

@@ -12,8 +12,8 @@ import numpy as np
 from ..messages import Pose
 from .field import Field, Plot
 from .footprint import Footprint
-from .legs import GRAPH_SLACK_M, STAGING_CHOICES_M, Leg, LegPlanner, Target
-from .order import cost_matrix, route_length, shortest_order
+from .legs import STAGING_CHOICES_M, Leg, LegPlanner, Target
+from .order import route_length, shortest_order
 
 logger = logging.getLogger(__name__)
 
@@ -102,7 +102,7 @@ class MissionPlanner:
             return f"{wp.id}: parked there the robot would stand on plot {', '.join(others)} (plot_clearance_m)"
         if not self.legs.fits(np.array([[goal.x, goal.y, goal.yaw]]), exclude):
             return (f"{wp.id}: parked there the robot comes closer than margin_m ({self.mission.margin_m} m) "
-                    f"to the boundary")
+                    f"to the boundary or a keep-out")
         for reverse in (wp.reverse, not wp.reverse):
             direction = -1.0 if reverse else 1.0
             for d in sorted(set(STAGING_CHOICES_M), reverse=True):
@@ -122,13 +122,36 @@ class MissionPlanner:
         wps = self.mission.waypoints
         if self.mission.order != "shortest" or len(wps) < 3:
             return list(range(len(wps)))
-        graph = self.legs.graph(frozenset(), self.footprint.half_width + GRAPH_SLACK_M)
-        goals = [self.legs.goal_of(target_of(wp)) for wp in wps]
-        costs = cost_matrix(graph, [(start.x, start.y)] + [(g.x, g.y) for g in goals])
+        costs = self.cost_matrix(start)
         order = [k - 1 for k in shortest_order(costs, time_limit_s=min(10.0, 0.5 + 0.02 * len(wps)))]
         logger.info("order shortest: %.1f m against %.1f m as given", route_length(costs, [k + 1 for k in order]),
                     route_length(costs, list(range(1, len(wps) + 1))))
         return order
+
+    def cost_matrix(self, start: Pose) -> np.ndarray:
+        """Node 0 the start, node k the k-th waypoint: the path (through the field's own graph,
+        boundary and keep-outs) from where the robot stands after a plot to the next plot's
+        approach point, a default staging distance before it along its heading, plus that distance."""
+        graph = self.legs.cost_graph()
+        wps = self.mission.waypoints
+        goals = [self.legs.goal_of(target_of(wp)) for wp in wps]
+        d = self.legs.park_cfg.staging_m * 1.5
+        approach = [(g.x - (-1.0 if wp.reverse else 1.0) * d * math.cos(g.yaw),
+                     g.y - (-1.0 if wp.reverse else 1.0) * d * math.sin(g.yaw)) for g, wp in zip(goals, wps)]
+        departures = [(start.x, start.y)] + [(g.x, g.y) for g in goals]
+        points, extra = [], []
+        for p in departures + approach:  # a point outside the graph's space: its nearest point in it, and the way there
+            q, gap = graph.nearest_inside(p)
+            points.append(q)
+            extra.append(gap)
+        full = graph.matrix(points)
+        n = len(wps) + 1
+        costs = np.zeros((n, n))
+        for i in range(n):
+            for j in range(1, n):
+                if i != j:
+                    costs[i, j] = full[i, n + j - 1] + extra[i] + extra[n + j - 1] + d
+        return costs
 
     def plan(self, start: Pose, order: list[int] | None = None) -> Plan:
         t0 = time.monotonic()
