@@ -58,11 +58,23 @@ class Field:
         """Where the footprint may be on a leg between the plots in ``exclude`` (their discs open)."""
         key = self.opened(exclude)
         if key not in self._regions:
-            discs = [d for pid, d in self._discs.items() if pid not in key]
-            region = shapely.difference(self.allowed, shapely.union_all(discs)) if discs else self.allowed
+            if not key:
+                discs = list(self._discs.values())
+                region = shapely.difference(self.allowed, shapely.union_all(discs)) if discs else self.allowed
+            else:  # the closed region with the leg's own discs opened again (minus any other disc they touch)
+                base = self.region(frozenset())
+                patch = shapely.union_all([self._discs[pid] for pid in key if pid in self._discs])
+                if patch.is_empty:
+                    region = base
+                else:
+                    patch = shapely.intersection(patch, self.allowed)
+                    others = [d for pid, d in self._discs.items() if pid not in key and d.intersects(patch)]
+                    if others:
+                        patch = shapely.difference(patch, shapely.union_all(others))
+                    region = shapely.union(base, patch)
             shapely.prepare(region)
             if len(self._regions) > 64:
-                self._regions.clear()
+                self._regions = {frozenset(): self._regions[frozenset()]} if frozenset() in self._regions else {}
             self._regions[key] = region
         return self._regions[key]
 
@@ -71,14 +83,15 @@ class Field:
         return [d for pid, d in self._discs.items() if pid not in exclude]
 
     def clearances(self, polygons: np.ndarray, exclude=frozenset()) -> dict:
-        """Smallest distance of the polygons to the boundary (inside it), keep-outs and other plots' discs'
-        centres less their radius (m; negative: over it)."""
-        union = shapely.union_all(polygons)
-        out = {"boundary_m": float(self.boundary.exterior.distance(union)) if self.bounded else None,
-               "keep_out_m": min((float(k.distance(union)) for k in self.keep_outs), default=None)}
+        """Smallest distance of the polygons to the boundary (inside it), the keep-outs and the other
+        plots' centres (m)."""
+        out = {"boundary_m": float(shapely.distance(self.boundary.exterior, polygons).min()) if self.bounded else None,
+               "keep_out_m": min((float(shapely.distance(k, polygons).min()) for k in self.keep_outs), default=None)}
         exclude = self.opened(exclude)
+        hull = shapely.envelope(shapely.union_all(shapely.envelope(polygons)))
         others = [p for p in self.plots if p.id not in exclude]
-        out["plots_m"] = min((float(Point(p.x, p.y).distance(union)) for p in others), default=None)
+        near = sorted(others, key=lambda p: hull.distance(Point(p.x, p.y)))[:8]
+        out["plots_m"] = min((float(shapely.distance(Point(p.x, p.y), polygons).min()) for p in near), default=None)
         return out
 
     def edge_clearance(self, polygon) -> float:
