@@ -22,7 +22,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from .config import load_robot
     from .mission import load_mission, yaw_to_compass_deg
-    from .planning.plan import MissionPlanner, ordered, refuse_unreachable
+    from .planning.plan import ordered, refuse_unreachable
     from .scenario import Scenario, load_scenario
 
     robot = load_robot(args.robot)

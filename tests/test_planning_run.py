@@ -2,7 +2,6 @@
 the chamber ahead of the axle completes with the true footprint inside the field, off keep-outs
 and other plots and the chamber on the plot; a campaign run whose truth is forced out of the
 field shows a `boundary` violation."""
-import math
 from pathlib import Path
 
 import pytest

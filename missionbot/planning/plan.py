@@ -84,6 +84,7 @@ class MissionPlanner:
         return out
 
     def _plot_problem(self, wp) -> str | None:
+        from ..behaviors.base import Goal
         from ..behaviors.park import PrecisionPark
         from .rollout import roll
 
@@ -108,8 +109,6 @@ class MissionPlanner:
             for d in sorted(set(STAGING_CHOICES_M), reverse=True):
                 start = Pose(goal.x - direction * d * math.cos(goal.yaw), goal.y - direction * d * math.sin(goal.yaw),
                              goal.yaw)
-                from ..behaviors.base import Goal
-
                 park = PrecisionPark(Goal(goal, wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, reverse),
                                      self.legs.limits, self.legs.park_cfg)
                 rollout = roll(park, start, max_s=self.legs.park_cfg.timeout_s)
