@@ -155,9 +155,11 @@ def main() -> None:
     parser.add_argument("--order-missions", type=int, default=10)
     parser.add_argument("--driven", type=int, default=3)
     parser.add_argument("--skip-campaign", action="store_true")
+    parser.add_argument("--campaign-only", action="store_true")
     args = parser.parse_args()
-    planning_time()
-    order_comparison(args.order_missions, args.driven)
+    if not args.campaign_only:
+        planning_time()
+        order_comparison(args.order_missions, args.driven)
     if not args.skip_campaign:
         campaign_sample(args.runs, args.workers)
 

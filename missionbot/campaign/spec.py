@@ -201,7 +201,9 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
         if len(keep_outs) == cfg.keep_outs:
             break
         x, y, w, h = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys)), rng.uniform(0.5, 2), rng.uniform(0.5, 2)
-        if all(_inside(poly, cx, cy) and _edge_distance(poly, cx, cy) >= 2.0 for cx, cy in ((x, y), (x + w, y + h))):
+        clear_of_start = x > 2.5 or y > 2.5 or x + w < -2.5 or y + h < -2.5  # the robot starts at (0, 0)
+        if clear_of_start and all(_inside(poly, cx, cy) and _edge_distance(poly, cx, cy) >= 2.0
+                                  for cx, cy in ((x, y), (x + w, y + h))):
             keep_outs.append((x, y, w, h))
     planner = _plot_checker(cfg, poly, keep_outs)
     plots = []
@@ -210,7 +212,7 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
             break
         x, y = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
         heading = rng.uniform(0, 360)  # facing any way, out of the field too
-        if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m \
+        if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and math.hypot(x, y) >= 2.5 \
                 and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots) \
                 and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
                         for kx, ky, w, h in keep_outs) and planner(x, y, heading):

@@ -14,6 +14,8 @@ SLOW_ZONE_M = 1.0  # closer than this to the boundary (footprint): the speed lim
 SLOW_SPEED_MPS = 0.3  # ... to this at the margin, rising linearly to the full limit at SLOW_ZONE_M
 MAX_REPLANS = 5  # per waypoint: after these the drift is the approach's own failure rule's
 REPLAN_GAP_S = 2.0
+R95_PER_SIGMA = 2.45  # the 2-D 95 % radius of a circular Gaussian, in σ
+MAX_DOUBT_M = 2.0  # the margin grows by at most this
 
 
 def chamber_at(robot, pose: Pose) -> tuple[float, float]:
@@ -36,6 +38,8 @@ class Navigation:
         self.replans = 0
         self._replan_t = -math.inf
         self._waypoint_id = None
+        self._doubt: dict = {}
+        self._active = planner.legs if planner is not None else None
         self.driven_legs: list = []  # (waypoint id, the planned poses) of each leg begun, for the recording
 
     def _exclude(self) -> set:
@@ -51,17 +55,44 @@ class Navigation:
         if wp.id != self._waypoint_id:
             self._waypoint_id, self.replans = wp.id, 0
         self._target = target_of(wp)
-        self.leg = self.planner.legs.plan(pose, self._target, exclude=self._exclude())
+        self.leg = None
+        legs = self._legs_with_doubt()
+        if legs is not None:  # the margin on top of the localisation's 95 % radius, where a leg fits so
+            self.leg = legs.plan(pose, self._target, exclude=self._exclude())
+            self._active = legs if self.leg is not None else self.planner.legs
+        if self.leg is None:
+            self._active = self.planner.legs
+            self.leg = self.planner.legs.plan(pose, self._target, exclude=self._exclude())
         if self.leg is None:
             logger.warning("no leg to %s fits from (%.2f, %.2f)", wp.id, pose.x, pose.y)
             return None
         self.driven_legs.append((wp.id, self.leg.rollout.poses[:, :2].copy()))
-        return self.planner.legs.approach_behaviour(self.leg, self._target)
+        return self._active.approach_behaviour(self.leg, self._target)
+
+    def _legs_with_doubt(self):
+        """A leg planner whose margin grows by the estimate's 95 % radius (2.45 σ), or None when the
+        doubt is small or there is no boundary."""
+        sigma = getattr(self.runner, "position_sigma", None)
+        if sigma is None or not self.planner.field.bounded:
+            return None
+        extra = min(MAX_DOUBT_M, R95_PER_SIGMA * sigma)
+        if extra < 0.05:
+            return None
+        key = round(extra, 1)
+        if key not in self._doubt:
+            from ..planning.field import Field
+            from ..planning.legs import LegPlanner
+
+            f, legs = self.planner.field, self.planner.legs
+            wider = Field(list(f.boundary.exterior.coords), [list(k.exterior.coords) for k in f.keep_outs], f.plots,
+                          f.clearance, f.margin + key)
+            self._doubt = {key: LegPlanner(wider, legs.footprint, legs.limits, legs.approach_cfg, legs.park_cfg)}
+        return self._doubt[key]
 
     def park(self):
         if self.planner is None or self.leg is None:
             return None
-        return self.planner.legs.park_behaviour(self.leg, self._target, frozenset(self._exclude()) | {self._target.id})
+        return self._active.park_behaviour(self.leg, self._target, frozenset(self._exclude()) | {self._target.id})
 
     def _edge(self, pose: Pose) -> float:
         fp = self.planner.footprint
