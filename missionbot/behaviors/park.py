@@ -86,18 +86,17 @@ class PrecisionPark:
             return Pose(g.x - direction * d * math.cos(g.yaw), g.y - direction * d * math.sin(g.yaw), g.yaw)
 
         staging = staging_at(distance)
-        if self.staging_planner is not None:  # the field decides what fits
+        # the law needs room to turn: never a staging pose right next to the robot
+        while math.hypot(staging.x - pose.x, staging.y - pose.y) < self.cfg.staging_room_m:
+            distance += self.cfg.staging_m
+            staging = staging_at(distance)
+        if self.staging_planner is not None:  # the field decides what fits: this distance, or a shorter one
             planned = self.staging_planner(pose, self.goal, distance)
             if planned is None:
                 logger.info("park: no staging pose fits the field")
                 self._enter("failed", now)
                 return
             distance = planned
-            staging = staging_at(distance)
-        # the law needs room to turn: never a staging pose right next to the robot
-        while self.staging_planner is None and \
-                math.hypot(staging.x - pose.x, staging.y - pose.y) < self.cfg.staging_room_m:
-            distance += self.cfg.staging_m
             staging = staging_at(distance)
         ahead = (staging.x - pose.x) * math.cos(pose.yaw) + (staging.y - pose.y) * math.sin(pose.yaw)
         backwards = ahead < 0 if not self.goal.reverse else ahead > 0

@@ -156,7 +156,7 @@ class LegPlanner:
         from ``pose``, stay in the free space."""
         from ..behaviors.park import PrecisionPark
 
-        for d in sorted({min(wanted, c) for c in STAGING_CHOICES_M} | {min(wanted, 2.0)}, reverse=True):
+        for d in sorted({wanted} | {c for c in STAGING_CHOICES_M if c < wanted}, reverse=True):
             park = PrecisionPark(goal, self.limits, self.park_cfg)
             park.staging_planner = lambda *_a, d=d: d
             park.start(0.0, pose)
