@@ -62,11 +62,12 @@ class Navigation:
             self._active = legs if self.leg is not None else self.planner.legs
         if self.leg is None:
             self._active = self.planner.legs
-            self.leg = self.planner.legs.plan(pose, self._target, exclude=self._exclude())
+            self.leg = self.planner.legs.plan(pose, self._target, exclude=self._exclude(), quick=True)
         if self.leg is None:
             logger.warning("no leg to %s fits from (%.2f, %.2f)", wp.id, pose.x, pose.y)
             return None
-        self.driven_legs.append((wp.id, self.leg.rollout.poses[:, :2].copy()))
+        if self.leg.rollout is not None:
+            self.driven_legs.append((wp.id, self.leg.rollout.poses[:, :2].copy()))
         return self._active.approach_behaviour(self.leg, self._target)
 
     def _legs_with_doubt(self):

@@ -151,10 +151,23 @@ class LegPlanner:
         park.staging_planner = lambda pose, g, distance: self.staging_distance(pose, g, distance, exclude)
         return park
 
+    def open_around(self, pose: Pose, goal: Pose, exclude) -> bool:
+        """Nothing to hit within reach: no boundary, no keep-out, no other plot near. The run's tick then
+        takes the leg without rolling it out (a tick must not stall the drive's heartbeats)."""
+        f = self.field
+        if f.bounded or f.keep_outs:
+            return False
+        reach = 2.0 * math.hypot(goal.x - pose.x, goal.y - pose.y) + 3.0 + self.footprint.circumradius
+        opened = f.opened(exclude)
+        return all(math.hypot(p.x - pose.x, p.y - pose.y) > reach + f.clearance for p in f.plots if p.id not in opened)
+
     def staging_distance(self, pose: Pose, goal, wanted: float, exclude) -> float | None:
         """The largest staging distance up to ``wanted`` whose staging and final line, rolled out
         from ``pose``, stay in the free space."""
         from ..behaviors.park import PrecisionPark
+
+        if self.open_around(pose, goal.pose, exclude):
+            return wanted
 
         for d in sorted({wanted} | {c for c in STAGING_CHOICES_M if c < wanted}, reverse=True):
             park = PrecisionPark(goal, self.limits, self.park_cfg)
@@ -169,10 +182,13 @@ class LegPlanner:
         return None
 
     # -- planning a leg --------------------------------------------------------------------------
-    def plan(self, start: Pose, target: Target, exclude=()) -> Leg | None:
-        """The first candidate leg that is driven (approach and park) inside the free space."""
+    def plan(self, start: Pose, target: Target, exclude=(), quick: bool = False) -> Leg | None:
+        """The first candidate leg that is driven (approach and park) inside the free space. ``quick``
+        (the run's tick): with nothing within reach, the direct leg without its rollout."""
         exclude = frozenset(exclude) | {target.id}
         goal = self.goal_of(target)
+        if quick and self.open_around(start, goal, exclude):
+            return Leg(target.id, "direct", target.reverse)
         if not self.fits(np.array([[goal.x, goal.y, goal.yaw]]), exclude):
             return None
         tried = 0
