@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import cli_campaign, cli_can, cli_flux, cli_sensors
+from . import cli_campaign, cli_can, cli_flux, cli_plan, cli_sensors
 from .config import load_robot
 from .drivers.can_spec import CanSpecError
 from .yamlsource import ConfigError
@@ -89,6 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     cli_sensors.add_parsers(sub)
     cli_flux.add_parser(sub)
     cli_campaign.add_parser(sub)
+    cli_plan.add_parser(sub)
     return parser
 
 
@@ -129,7 +130,8 @@ def _cmd_run(args) -> int:
 
 
 FILE_KEYS = {  # the top-level keys that tell each kind of file, misspelt or not
-    "mission": {"name", "waypoints", "datum", "defaults", "boundary"},
+    "mission": {"name", "waypoints", "datum", "defaults", "boundary", "keep_out", "plot_clearance_m", "margin_m",
+                "order"},
     "campaign": {"missions", "runs", "seeds", "params", "max_sim_s"},
     "robot": {"geometry", "can", "limits", "chamber", "sim", "navigation"},
     "scenario": {"start", "gps", "imu", "wheels", "gas", "faults", "pad"},
@@ -177,6 +179,10 @@ def _cmd_validate(args) -> int:
         try:
             kind = _kind_of(path)
             loaded = loaders[kind](path)
+            if kind == "mission":
+                from .planning.plan import refuse_unreachable
+
+                refuse_unreachable(loaded, load_robot(args.robot))  # a plot the robot cannot park on
             print(f"{path}: ok ({kind})")
             if kind == "mission":
                 for warning in _grade_warnings(path, loaded, load_robot(args.robot)):
@@ -334,6 +340,8 @@ def main(argv: list[str] | None = None) -> int:
             return cli_flux.run(args)
         if args.command == "campaign":
             return cli_campaign.run(args)
+        if args.command == "plan":
+            return cli_plan.run(args)
         if args.command == "can":
             return cli_can.run(args, load_robot(args.robot))
     except ConfigError as exc:

@@ -58,10 +58,17 @@ class RunOptions:
     view: bool = False  # also stream the recording live to a viewer
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
     stuck_after_s: float | None = None  # no phase change, no distance this long (simulated): outcome stuck
+    truth_observer: object = None  # truth_observer(now, true_pose, runner) after every physics step (simulation)
 
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
+    from .planning.plan import ordered, refuse_unreachable
+
+    planner = refuse_unreachable(mission, robot)  # an unreachable plot: refused before anything moves
+    mission, _ = ordered(mission, planner, scenario.start.pose)
+    planner.mission = mission
+    plan = planner.plan(scenario.start.pose, list(range(len(mission.waypoints))))
     session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
                            scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
                            imu_device=opts.imu_device, gas_device=opts.gas_device,
@@ -84,7 +91,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         chamber_live=lambda: drive.healthy and drive.outputs_available(chamber.node),
         truth=(lambda: sim.true_pose) if sim is not None else None, progress=progress,
         gas_present=gas is not None,
-        gas_truth=(lambda: sim.gas.true_flux) if sim is not None and sim.gas is not None else None)
+        gas_truth=(lambda: sim.gas.true_flux) if sim is not None and sim.gas is not None else None,
+        planner=planner)
     pad = _open_pad(robot, opts, session)
     executive = Executive(runner, pad, auto_start=not opts.wait_for_pad)
     executive.acknowledge_hook = drive.acknowledge
@@ -107,6 +115,10 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         injector = FaultInjector(sim, scenario.faults)
         session.runtime.add("faults", 100.0, injector.tick)
     stuck = StuckWatcher(opts.stuck_after_s) if opts.stuck_after_s else None
+    if sim is not None and opts.truth_observer is not None:
+        from .sim.robot import PHYSICS_RATE_HZ
+
+        session.runtime.add("truth", PHYSICS_RATE_HZ, lambda now: opts.truth_observer(now, sim.true_pose, runner))
 
     def control(now: float) -> None:
         nonlocal reported
@@ -144,6 +156,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
             "realtime": session.realtime.as_json(),
+            "plan": plan.as_json() | {"replans": sum(1 for t in runner.transitions if "replanned" in t.cause)},
             "drive_notes": list(drive.notes),
             "holds": [h.as_json() for h in executive.holds],
             "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import yaml
 
+from ..trials.footprint import FootprintChecker
 from . import invariants
 from .spec import CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenario, mission_file, random_plots_yaml
 
@@ -127,10 +128,12 @@ def execute(job: RunJob, keep: Path | None = None) -> dict:
             robot = apply_params(load_robot(paths.get("robot")), job.params)
             scenario = load_scenario(paths["scenario"])
             pad = load_pad_script(scenario.pad, robot.pad) if scenario.pad else None
-            summary = run_mission(load_mission(paths["mission"]), robot, RunOptions(
+            mission = load_mission(paths["mission"])
+            truth = FootprintChecker.of(mission, robot)  # boundary, keep_out, plot_trampled: every physics step
+            summary = run_mission(mission, robot, RunOptions(
                 db=str(folder / "journal.db"), seed=job.seed, scenario=scenario, pad_script=pad,
                 max_sim_s=job.max_sim_s, record=keep is not None, record_path=str(folder / "run.rrd"),
-                observer=observer, stuck_after_s=job.stuck_s))
+                observer=observer, stuck_after_s=job.stuck_s, truth_observer=truth.observe))
             records = _records(folder / "journal.db")
         except Exception as exc:  # an uncaught exception is itself a violation: the run is kept
             result.update(outcome="failed", sim_time_s=None, error=f"{type(exc).__name__}: {exc}",
@@ -141,7 +144,7 @@ def execute(job: RunJob, keep: Path | None = None) -> dict:
                   wall_time_s=summary.get("wall_time_s"), estimator=summary["estimator"],
                   waypoints=summary["waypoints"], error=summary.get("error"),
                   events=len(summary.get("events", [])), stuck=summary.get("stuck"))
-    result["violations"] = invariants.check(summary, records, taps)
+    result["violations"] = invariants.check(summary, records, taps) + truth.violations()
     result["end_xy"] = next((tap.result() for tap in taps if tap.name == "end"), None)
     if keep is not None:
         (keep / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -22,6 +22,7 @@ from ..messages import DriveCommand, Pose, wrap_angle as wrap
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
+from .navigation import Navigation, axle_goal, chamber_at
 from .plot_integrity import PlotIntegrity
 from .results import WaypointResult, earlier_results
 
@@ -50,7 +51,7 @@ class Chamber:
 class MissionRunner:
     def __init__(self, mission: Mission, robot: RobotConfig, limits: MotionLimits, journal: Journal, run_id: int,
                  set_chamber, chamber_live, truth=None, progress: Progress | None = None,
-                 gas_present: bool = False, gas_truth=None):
+                 gas_present: bool = False, gas_truth=None, planner=None):
         """``gas_present``: an analyzer is read (its records come through ``on_gas``); without one
         a measurement is a timer and its record says so. ``gas_truth()``: the simulated soil's
         true flux under the chamber."""
@@ -81,10 +82,11 @@ class MissionRunner:
         # the point is where parking errors are measured (the axle centre unless set)
         self.radius95_of = None
         self.settle_resolution_of = None  # the estimator's: the least tolerance its estimate holds still to
-        self.measure_point: tuple[float, float] = (0.0, 0.0)
+        self.measure_point: tuple[float, float] = tuple(robot.chamber.offset_m)  # the chamber: where a plot is measured
         self.plots = PlotIntegrity(self.results, journal)
         self.now = 0.0
         self.chamber_down_input = None  # the chamber-down switch's reader, where chamber.down_input names one
+        self.nav = Navigation(self, planner)  # the planned legs (planning.plan.MissionPlanner), or none
         if progress is not None:
             self._restore(progress)
 
@@ -246,7 +248,13 @@ class MissionRunner:
                 self._pending_start = False
             if isinstance(self.behaviour, PrecisionPark):
                 self.behaviour.trusted = self.localisation_consistent
+            if self.nav.drifting(now, pose):  # toward the margin: a new leg from here, no fault
+                self._fire("retry", m.NAVIGATE, f"replanned toward {self.waypoint.id}: near the margin")
+                self._begin_navigate(now, pose)
+                if not self.in_motion_phase or self.behaviour is None:
+                    return DriveCommand.stop()
             out = self.behaviour.tick(now, pose)
+            out.command = self.nav.slow_near_edge(pose, out.command)
             if out.status is Status.SUCCESS:
                 self._motion_done(now, pose)
             elif out.status is Status.FAILURE:
@@ -319,14 +327,23 @@ class MissionRunner:
 
     # -- phases --------------------------------------------------------------------------------
     def _goal(self) -> Goal:
+        """The axle-centre pose that puts the chamber on the waypoint."""
         wp = self.waypoint
         # a poor sky moves the estimate more from fix to fix than the tolerance: parking settles to
         # what it can resolve (and the plot is flagged low_accuracy by its radius), not for ever
         tolerance = max(wp.tolerance_m, self.settle_resolution_of() if self.settle_resolution_of else 0.0)
-        return Goal(Pose(wp.x, wp.y, wp.yaw), tolerance, wp.tolerance_rad, wp.speed_mps, wp.reverse)
+        return Goal(axle_goal(self.robot, wp), tolerance, wp.tolerance_rad, wp.speed_mps, wp.reverse)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
-        self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
+        if self.nav.planner is not None and pose is not None:
+            behaviour = self.nav.begin(now, pose)
+            if behaviour is None:  # no leg fits from here: never driven, the failure rule decides
+                self.behaviour = None
+                self._motion_failed(now, pose, planned=False)
+                return
+            self.behaviour = behaviour
+        else:
+            self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
         if pose is not None:
             self.behaviour.start(now, pose)
         self._pending_start = pose is None
@@ -335,16 +352,21 @@ class MissionRunner:
         if self.state == m.NAVIGATE:
             previous = self.behaviour.previous
             self._fire("arrived", m.PARK, "within the handover radius")
-            self.behaviour = PrecisionPark(self._goal(), self.limits, park_config(self.robot))
+            self.behaviour = self.nav.park() or PrecisionPark(self._goal(), self.limits, park_config(self.robot))
             self.behaviour.start(now, pose, previous)
             return
         wp, result = self.waypoint, self.results[self.index]
         result.arrived, result.time_s, result.attempts = True, now, self.attempt + 1
-        result.park_error_est_m = math.hypot(pose.x - wp.x, pose.y - wp.y)
+        goal = self._goal().pose
+        cx, cy = chamber_at(self.robot, pose)  # the errors are the chamber's; the axle's beside them
+        result.park_error_est_m = math.hypot(cx - wp.x, cy - wp.y)
+        result.park_error_axle_est_m = math.hypot(pose.x - goal.x, pose.y - goal.y)
         result.park_error_est_deg = abs(math.degrees(wrap(pose.yaw - wp.yaw)))
         if self.truth is not None:
             true = self.truth()
-            result.park_error_true_m = math.hypot(true.x - wp.x, true.y - wp.y)
+            tx, ty = chamber_at(self.robot, true)
+            result.park_error_true_m = math.hypot(tx - wp.x, ty - wp.y)
+            result.park_error_axle_true_m = math.hypot(true.x - goal.x, true.y - goal.y)
             result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
         result.position_sigma_m = self.position_sigma
         result.radius95_m = self.radius95_of(*self.measure_point) if self.radius95_of is not None else None
@@ -356,11 +378,12 @@ class MissionRunner:
         self._resume_task = None
         self._start_task(now, pose, "parked")
 
-    def _motion_failed(self, now: float, pose: Pose) -> None:
+    def _motion_failed(self, now: float, pose: Pose, planned: bool = True) -> None:
         wp = self.waypoint
         if self.attempt < wp.retries:
             self.attempt += 1
-            self._fire("retry", m.NAVIGATE, f"attempt {self.attempt + 1} at {wp.id}")
+            self._fire("retry", m.NAVIGATE, f"attempt {self.attempt + 1} at {wp.id}"
+                                            + ("" if planned else ": no leg fitted"))
             self._begin_navigate(now, pose)
         elif wp.on_exhausted == "skip":
             self._fire("skip", m.NEXT, f"{wp.id} skipped after {self.attempt + 1} attempts")
