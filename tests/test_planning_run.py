@@ -38,7 +38,7 @@ def test_the_field_mission_with_the_chamber_ahead_stays_inside_and_lands_the_cha
 
 def test_a_truth_forced_out_of_the_field_is_a_campaign_boundary_violation(tmp_path):
     pytest.importorskip("pandas")
-    from missionbot.campaign.execute import execute
+    from missionbot.campaign.execute import execute, job_for
     from missionbot.campaign.spec import load_campaign, tasks
 
     mission = tmp_path / "edge.yaml"
@@ -51,7 +51,7 @@ def test_a_truth_forced_out_of_the_field_is_a_campaign_boundary_violation(tmp_pa
     spec_path.write_text(f"missions: [{mission}]\nruns: 1\n"
                          "scenario: {faults: {random: {count: [1, 1], kinds: [test_truth_offset]}}}\n")
     spec = load_campaign(spec_path)
-    result = execute(spec, tasks(spec)[0])
+    result = execute(job_for(spec, tasks(spec)[0]))
     assert any(v.startswith("boundary: ") and "left the boundary" in v for v in result["violations"]), result
     assert not any(v.startswith(("keep_out", "plot_trampled")) for v in result["violations"])
 
