@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import cli_campaign, cli_can, cli_flux, cli_sensors
+from . import cli_campaign, cli_can, cli_console, cli_flux, cli_sensors
 from .config import load_robot
 from .drivers.can_spec import CanSpecError
 from .yamlsource import ConfigError
@@ -50,6 +50,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record", dest="record_path", default=None, help="the recording's path (default runs/…rrd)")
     run.add_argument("--view", action="store_true",
                      help="also stream the recording live to the rerun viewer on 127.0.0.1:9876 (started if none)")
+    cli_console.add_run_options(run)
 
     validate = sub.add_parser("validate", help="check mission, robot or scenario files")
     validate.add_argument("files", nargs="+")
@@ -86,6 +87,7 @@ def _parser() -> argparse.ArgumentParser:
     cli_sensors.add_parsers(sub)
     cli_flux.add_parser(sub)
     cli_campaign.add_parser(sub)
+    cli_console.add_parsers(sub)
     return parser
 
 
@@ -106,7 +108,8 @@ def _cmd_run(args) -> int:
                       can_log=args.can_log, max_sim_s=args.max_sim_s, db=args.db, resume=args.resume,
                       wait_for_pad=args.wait_for_pad, record=not args.no_record, record_path=args.record_path,
                       view=args.view)
-    summary = run_mission(mission, robot, opts)
+    with cli_console.attached(args, opts):
+        summary = run_mission(mission, robot, opts)
     text = json.dumps(summary, indent=2)
     if args.summary:
         Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
@@ -332,6 +335,10 @@ def main(argv: list[str] | None = None) -> int:
             return cli_campaign.run(args)
         if args.command == "can":
             return cli_can.run(args, load_robot(args.robot))
+        if args.command == "status":
+            return cli_console.status(args)
+        if args.command == "console":
+            return cli_console.console(args)
     except ConfigError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -56,6 +56,8 @@ class RunOptions:
     record_path: str | None = None  # default runs/<mission>-<run id>.rrd
     view: bool = False  # also stream the recording live to a viewer
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
+    snapshots: object = None  # a snapshot.SnapshotBus: the tick publishes one Snapshot to it (console, status)
+    operator_inputs: object = None  # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
 
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
@@ -114,6 +116,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                                  list(drive.new_faults), gas is None or gas.healthy(now), localiser.consistent,
                                  ekf.health.position_sigma if ekf.initialised else None)
         drive.new_faults.clear()
+        if opts.operator_inputs is not None:
+            _take_operator_inputs(now, opts.operator_inputs, executive, journal, run_id)
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
         drive.tick(now)
@@ -123,6 +127,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             if progress_now != reported:  # a phase changed, a fault
                 reported = progress_now
                 _write_summary(recorder, summary_of(RUNNING))
+        if snapshots is not None:
+            opts.snapshots.publish(snapshots.build(now))
         if opts.observer is not None:
             opts.observer(now, session, executive)
 
@@ -145,6 +151,11 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         } | ({"recording": str(recorder.path)} if recorder is not None else {})
 
     reported = None  # (waypoint, phase, faults) of the summary last written beside the recording
+    snapshots = None
+    if opts.snapshots is not None:
+        from .snapshot_builder import SnapshotBuilder
+
+        snapshots = SnapshotBuilder(mission, robot, session, executive, runner, run_id)
     wall_start = time.monotonic()
     outcome, error = "failed", None
     stopped_by: list[int] = []
@@ -181,10 +192,25 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     summary = summary_of(outcome)
     if error:
         summary["error"] = error
+    if snapshots is not None:
+        opts.snapshots.publish(snapshots.build(session.clock.now(), outcome))
     if recorder is not None:
         recorder.finish(session.clock.now(), summary, mission)
         _write_summary(recorder, summary)
     return summary
+
+
+def _take_operator_inputs(now: float, inputs, executive, journal, run_id: int) -> None:
+    """The console's presses: journaled with their source, then given to the executive as the pad's."""
+    import queue
+
+    while True:
+        try:
+            source, action, button = inputs.get_nowait()
+        except queue.Empty:
+            return
+        journal.log_action(run_id, now, source, action)
+        executive.remote_pressed.add(button)
 
 
 RUNNING = "running"  # the outcome in the summary a run keeps beside its recording until it ends

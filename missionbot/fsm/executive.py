@@ -51,6 +51,7 @@ class Executive:
         self.accept_gps_hook = None  # the estimator's accept_gps_solution: the operator's Y in an inconsistency hold
         self.events: list[dict] = []  # holds and their reasons, the operator's decisions
         self.boundary_fault = False
+        self.remote_pressed: set[str] = set()  # the console's buttons (pad names, and "abort"), taken next tick
 
     # -- helpers ---------------------------------------------------------------------------------
     def _mode(self, trigger: str, now: float, cause: str) -> bool:
@@ -78,6 +79,8 @@ class Executive:
         pad_state = self.pad.poll(now) if self.pad is not None else None
         pressed = pad_state.pressed if pad_state is not None else set()
         pad_alive = pad_state is not None and pad_state.connected
+        if self.remote_pressed:  # the console's buttons act exactly as the pad's
+            pressed, self.remote_pressed = pressed | self.remote_pressed, set()
         for fault in inputs.new_faults:
             self.faults.append(fault)
         latching = [f for f in inputs.new_faults if f.kind not in WARNINGS]
@@ -102,6 +105,9 @@ class Executive:
             self._pause(now, "e-stop")
         if "start" in pressed:
             self.request_acknowledge(now)
+        if "abort" in pressed and not runner.finished:  # the console's abort: chamber up, then the end
+            self._pause(now, "operator abort")
+            runner.abort(now, "operator abort")
         if "y" in pressed and self.hold_reason == INCONSISTENT and self.accept_gps_hook is not None:
             if self.accept_gps_hook(now):
                 self._event(now, "operator_accepted_gps", "Y: the operator accepted the GPS solution")

@@ -29,6 +29,8 @@ CREATE TABLE IF NOT EXISTS samples (
     measurement_id INTEGER NOT NULL, t REAL NOT NULL, instrument_time REAL, diag INTEGER, value REAL,
     ok INTEGER NOT NULL);
 CREATE INDEX IF NOT EXISTS samples_of ON samples (measurement_id);
+CREATE TABLE IF NOT EXISTS operator_actions (
+    run_id INTEGER NOT NULL, t REAL NOT NULL, utc TEXT NOT NULL, source TEXT NOT NULL, action TEXT NOT NULL);
 """
 # columns added after the first release: added to an older journal when it is opened
 PROGRESS_COLUMNS = {"paused_from": "TEXT"}
@@ -169,6 +171,11 @@ class Journal:
         cur = self.db.execute(query, (mission,) if mission else ())
         names = [c[0] for c in cur.description]
         return [dict(zip(names, row)) for row in cur.fetchall()]
+
+    def log_action(self, run_id: int, t: float, source: str, action: str) -> None:
+        """An operator's action from outside the pad (the web console), with where it came from."""
+        self.db.execute("INSERT INTO operator_actions (run_id, t, utc, source, action) VALUES (?, ?, ?, ?, ?)",
+                        (run_id, t, utc_now(), source, action))
 
     def transaction(self):
         """``with journal.transaction():`` groups writes so they land together or not at all."""
