@@ -70,11 +70,13 @@ class WebConsole:
         _CURRENT = self
         app = FastAPI()
         _register(app)
+        own_lifespan = app.router.lifespan_context
         ui.run_with(app, title="missionbot console", show_welcome_message=False, binding_refresh_interval=None,
                     reconnect_timeout=10.0)
         config = uvicorn.Config(app, host=self.host, port=self.port, log_level="warning", lifespan="on",
                                 ws="websockets-sansio" if _has_sansio() else "auto")
         self._server = uvicorn.Server(config)
+        _direct_lifespan(app, own_lifespan, self._server)
         self._thread = threading.Thread(target=self._server.run, name="web-console", daemon=True)
         self._thread.start()
         deadline = time.monotonic() + 20.0
@@ -90,6 +92,29 @@ class WebConsole:
             self._server.should_exit = True
             self._thread.join(timeout=5.0)
         _CURRENT = None
+
+
+def _direct_lifespan(app, own_lifespan, server) -> None:
+    """NiceGUI's run_with finds its uvicorn server by scanning every object the garbage collector
+    tracks, and canopen's placeholder network raises on any attribute access (even __class__), so
+    that scan fails whenever canopen is imported. The same start-up, told the server directly."""
+    try:
+        from contextlib import asynccontextmanager
+
+        from nicegui.nicegui import _shutdown, _startup
+        from nicegui.server import Server
+    except ImportError:  # another NiceGUI: its own lifespan (and its scan) stays
+        return
+
+    @asynccontextmanager
+    async def lifespan(inner):
+        Server.instance = server
+        await _startup()
+        async with own_lifespan(inner) as state:
+            yield state
+        await _shutdown()
+
+    app.router.lifespan_context = lifespan
 
 
 def _has_sansio() -> bool:

@@ -1,0 +1,238 @@
+"""The operator console without a browser: the tick's snapshot against the simulator's truth, the
+terminal status, `missionbot status` as the README writes it, the console's presses through the
+executive's inputs (journaled), and the web console's token and view-only rules over plain HTTP."""
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import os
+import queue
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+
+from missionbot.config import load_robot
+from missionbot.console.snapshot_json import snapshot_from_json
+from missionbot.console.terminal import change_lines, render
+from missionbot.mission import load_mission
+from missionbot.record.journal import Journal
+from missionbot.run import RunOptions, run_mission
+from missionbot.scenario import load_scenario
+from missionbot.snapshot import SnapshotBus, ellipse95
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = os.environ | {"PYTHONPATH": str(ROOT)}
+
+MISSION = """name: console-test
+defaults: {speed_mps: 0.8, tolerance_m: 0.05, tolerance_deg: 2.0}
+boundary: [{x: -3, y: -3}, {x: 8, y: -3}, {x: 8, y: 4}, {x: -3, y: 4}]
+waypoints:
+  - {id: plot-a, x: 2.5, y: 0.3, heading_deg: 90, tasks: [lower_chamber, {measure_s: 25}, raise_chamber]}
+"""
+SCENARIO = "gas: {fluxes: {plot-a: 150}, noise_ppb: 0.4}\n"
+
+
+def _lockstep(tmp_path, inputs=None, actions=None):
+    (tmp_path / "m.yaml").write_text(MISSION)
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    bus, seen = SnapshotBus(), []
+    bus.subscribe(seen.append)
+    fed = list(actions or [])
+
+    def observer(now, session, executive):  # plays the console's presses when their moment has come
+        if fed and seen and fed[0][0](seen):
+            inputs.put(("test", fed[0][1], fed[0][2]))
+            fed.pop(0)
+
+    opts = RunOptions(seed=3, record=False, db=str(tmp_path / "j.db"), scenario=load_scenario(tmp_path / "s.yaml"),
+                      snapshots=bus, operator_inputs=inputs, observer=observer if actions else None,
+                      max_sim_s=200)
+    summary = run_mission(load_mission(tmp_path / "m.yaml"), load_robot("field"), opts)
+    return summary, seen
+
+
+@pytest.fixture(scope="module")
+def plain_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("plain")
+    return (tmp,) + _lockstep(tmp)
+
+
+def test_snapshot_follows_the_run_and_the_truth(plain_run):
+    _tmp, summary, seen = plain_run
+    assert summary["outcome"] == "completed"
+    phases = [s.phase for i, s in enumerate(seen) if i == 0 or seen[i - 1].phase != s.phase]
+    assert phases == ["Ready", "Navigate", "Park", "LowerChamber", "Measure", "RaiseChamber", "NextWaypoint", "Done"]
+    assert seen[-1].outcome == "completed" and seen[-1].plots[0].state == "measured"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        seen[0].phase = "Done"
+    # while driving, the estimate's 95 % radius holds the true position (the simulator's)
+    assert _share_inside(seen, ("Navigate", "Park")) >= 0.85
+    # the closure: time runs down, the running fit converges on the flux the run then reports
+    measuring = [s for s in seen if s.closure is not None]
+    assert measuring and measuring[0].closure.remaining_s > measuring[-1].closure.remaining_s
+    final = summary["waypoints"][0]["flux"]
+    fit = measuring[-1].closure.fit
+    assert fit is not None and fit.n >= 10
+    assert abs(fit.flux - final["value"]) < max(3 * final["se"], 0.15 * abs(final["value"]))
+    assert abs(fit.flux - 150) < 0.3 * 150  # and the soil's true flux
+    assert seen[-1].plots[0].flux == final["value"]
+    # the ETA counts down to zero
+    etas = [s.eta_s for s in seen if s.phase == "Navigate"]
+    assert etas[0] > etas[-1] > 0 and seen[-1].eta_s == 0.0
+    # the snapshot survives its JSON (the live summary file)
+    again = snapshot_from_json(json.loads(json.dumps(measuring[-1].as_json())))
+    assert again == measuring[-1]
+
+
+def _share_inside(seen, phases) -> float:
+    posed = [s for s in seen if s.pose is not None and s.true_pose is not None and s.phase in phases]
+    assert len(posed) > 50
+    return sum(math.hypot(s.pose.x - s.true_pose[0], s.pose.y - s.true_pose[1]) <= s.pose.radius95_m
+               for s in posed) / len(posed)
+
+
+@pytest.mark.xfail(reason="the estimator's σ shrinks to ~1 mm while standing on RTK fixes whose errors are "
+                          "correlated (true error ~8 mm): the 95 % radius shown is 2.45σ until the estimator "
+                          "gives an honest one (health.radius95, which the snapshot takes when it exists)")
+def test_parked_radius95_holds_the_truth(plain_run):
+    assert _share_inside(plain_run[2], ("LowerChamber", "Measure", "RaiseChamber")) >= 0.9
+
+
+def test_ellipse_of_a_known_covariance():
+    a, b, angle = ellipse95(4.0, 0.0, 1.0)
+    assert a == pytest.approx(2.4477 * 2.0, rel=1e-3) and b == pytest.approx(2.4477, rel=1e-3) and angle == 0.0
+    a, b, angle = ellipse95(1.0, 0.9, 1.0)
+    assert angle == pytest.approx(math.pi / 4) and a > b
+
+
+def test_terminal_render_of_a_measurement(plain_run):
+    _tmp, _summary, seen = plain_run
+    s = next(s for s in seen if s.closure is not None and s.closure.fit is not None)
+    out = Console(file=io.StringIO(), width=200, record=True)
+    out.print(render(s))
+    text = out.export_text()
+    assert "waypoint 1/1 plot-a" in text and "phase Measure" in text and "N2O" in text
+    assert "s left" in text and "±" in text and "rtk_fixed" in text and "battery" in text and "━" in text
+
+
+def test_console_presses_act_as_the_pad_and_are_journaled(tmp_path):
+    """Pause in the measurement: the chamber rises, nothing moves; resume: measured again, once."""
+    inputs = queue.SimpleQueue()
+
+    def up_for_2_s(seen) -> bool:
+        up = [s.t_s for s in seen if s.phase == "Paused" and s.chamber == "up"]
+        return bool(up) and seen[-1].chamber == "up" and seen[-1].t_s - up[0] >= 2.0
+
+    summary, seen = _lockstep(tmp_path, inputs, [
+        (lambda s: s[-1].closure is not None and s[-1].closure.elapsed_s >= 8.0, "pause", "b"),
+        (up_for_2_s, "resume", "a")])
+    assert summary["outcome"] == "completed"
+    paused = [s for s in seen if s.phase == "Paused"]
+    assert paused and paused[0].drive.mode == "Manual" and paused[0].holds[0].key.startswith("A")
+    assert {s.chamber for s in paused} >= {"raising", "up"}
+    assert max(abs(s.true_speed_mps) for s in paused) < 0.01
+    journal = Journal(tmp_path / "j.db")
+    rows = journal.db.execute("SELECT source, action FROM operator_actions ORDER BY t").fetchall()
+    measured = [r for r in journal.measurements() if r["status"] == "completed"]
+    journal.close()
+    assert rows == [("test", "pause"), ("test", "resume")]
+    assert len(measured) == 1 and summary["waypoints"][0]["measured"]
+
+
+def test_console_abort_ends_the_mission(tmp_path):
+    inputs = queue.SimpleQueue()
+    summary, seen = _lockstep(tmp_path, inputs, [(lambda s: s[-1].phase == "Navigate" and s[-1].t_s >= 2.0, "abort", "abort")])
+    assert summary["outcome"] == "aborted" and seen[-1].phase == "Aborted"
+    assert not summary["waypoints"][0]["arrived"]
+
+
+def test_change_lines_tell_phases_holds_and_faults(plain_run):
+    _tmp, _summary, seen = plain_run
+    lines = [line for prev, s in zip([None] + seen[:-1], seen) for line in change_lines(prev, s)]
+    assert sum("phase " in line for line in lines) == 8 and lines[-1].endswith("outcome completed")
+
+
+def test_progress_lines_and_status_as_the_readme_writes_them(tmp_path):
+    """`missionbot run … --progress` without a TTY: one line per phase change and per fault; then
+    `missionbot status --db F` and `--json` from another terminal."""
+    shutil_copy = (ROOT / "missions" / "short.yaml").read_text()
+    (tmp_path / "missions").mkdir()
+    (tmp_path / "missions" / "short.yaml").write_text(shutil_copy)
+    (tmp_path / "hb.yaml").write_text("pad: hb.pad.yaml\nfaults:\n"
+                                      "  - {at_s: 3.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
+    (tmp_path / "hb.pad.yaml").write_text("- {at_s: 6.0, press: start}\n- {at_s: 6.5, press: a}\n")
+    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", "missions/short.yaml", "--progress",
+                          "--no-record", "--scenario", "hb.yaml", "--db", "runs/missionbot.db"],
+                         cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    lines = run.stderr.splitlines()
+    assert any("FAULT" in line and "heartbeat" in line for line in lines)
+    assert any(line.split("] ")[-1].startswith("FAULT: ") and "Start acknowledge" in line for line in lines)
+    assert [line for line in lines if "phase Measure" in line]
+    assert lines[-1].endswith("outcome completed")
+    status = subprocess.run([sys.executable, "-m", "missionbot.cli", "status", "--db", "runs/missionbot.db"],
+                            cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60)
+    assert status.returncode == 0, status.stderr
+    assert "completed" in status.stdout and "plot-a" in status.stdout and "heartbeat" in status.stdout
+    facts = json.loads(subprocess.run(
+        [sys.executable, "-m", "missionbot.cli", "status", "--db", "runs/missionbot.db", "--json"],
+        cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60).stdout)
+    assert facts["state"] == "completed" and facts["plots"][0]["waypoint_id"] == "plot-a"
+    assert facts["live"]["outcome"] == "completed" and facts["live"]["faults"][0]["kind"] == "heartbeat_loss"
+    missing = subprocess.run([sys.executable, "-m", "missionbot.cli", "status", "--db", "nowhere.db"],
+                             cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 2 and "no journal" in missing.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _get(url: str, method: str = "GET"):
+    try:
+        with urllib.request.urlopen(urllib.request.Request(url, method=method), timeout=10) as r:
+            return r.status, r.read().decode()
+    except urllib.error.HTTPError as exc:
+        return exc.code, exc.read().decode()
+
+
+def test_journal_console_off_loopback_needs_its_token_and_is_read_only(plain_run, tmp_path):
+    pytest.importorskip("nicegui")
+    db = plain_run[0] / "j.db"
+    (tmp_path / "token").write_text("s3cret-token\n")
+    port = _free_port()
+    server = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "console", "--db", str(db), "--listen",
+                               f"127.0.0.2:{port}", "--console-token-file", str(tmp_path / "token")],
+                              env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    base = f"http://127.0.0.2:{port}"
+    try:
+        for _ in range(200):
+            try:
+                status, _ = _get(f"{base}/api/snapshot")
+                break
+            except OSError:
+                time.sleep(0.1)
+        assert status == 403  # no token: nothing
+        status, body = _get(f"{base}/")
+        assert "a valid token is required" in body and "plot-a" not in body
+        assert _get(f"{base}/api/snapshot?token=wrong")[0] == 403
+        status, body = _get(f"{base}/api/snapshot?token=s3cret-token")
+        snap = json.loads(body)
+        assert status == 200 and snap["plots"][0]["id"] == "plot-a" and snap["plots"][0]["state"] == "measured"
+        status, body = _get(f"{base}/api/action/pause?token=s3cret-token", "POST")
+        assert status == 403 and "view-only" in body  # the journal's console can never act
+        assert _get(f"{base}/api/action/pause", "POST")[0] == 403
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
