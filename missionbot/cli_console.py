@@ -135,6 +135,8 @@ def attached(args, opts):
             print(f"console: {web.url}" + (f"  token {token}" if token and not args.console_token_file else ""),
                   file=sys.stderr, flush=True)
         yield
+        if listen:
+            time.sleep(1.0)  # the pages get the run's last snapshot (its outcome) before the console stops
     finally:
         for part in reversed(started):
             part.stop()

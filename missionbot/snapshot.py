@@ -146,6 +146,7 @@ class Snapshot:
     driven_path: tuple[tuple[float, float], ...] = ()
     true_pose: tuple[float, float, float] | None = None  # simulation only: x, y, ENU yaw
     true_speed_mps: float | None = None  # simulation only
+    true_chamber: str | None = None  # simulation only: up | down | moving, as the simulated chamber is
     finished: bool = False
     outcome: str | None = None  # set on the last snapshot of a run
 

@@ -221,10 +221,11 @@ class SnapshotBuilder:
             self._path_frozen = tuple(self._path)
         if len(self._faults) != len(ex.faults):
             self._faults = tuple(FaultView(f.t, f.source, f.kind.value, f.text) for f in ex.faults)
-        true_pose = true_speed = None
+        true_pose = true_speed = true_chamber = None
         if sim is not None:
             tp = sim.true_pose
             true_pose, true_speed = (tp.x, tp.y, tp.yaw), float(getattr(sim.world, "v", 0.0))
+            true_chamber = "up" if sim.chamber.is_up else "down" if sim.chamber.is_down else "moving"
         index = runner.index
         return Snapshot(
             self.seq, now, time.time(), self.mission.name, self.run_id, index,
@@ -232,4 +233,4 @@ class SnapshotBuilder:
             runner.state, runner.paused_phase if runner.state in (m.PAUSED, m.RESUMING) else None,
             runner.chamber.state, self._eta(pose), pose_view, self._localisation(now), self._drive(),
             self._holds(now), self._faults, self._closure(now), self._plots_now(), self.boundary, self.keep_outs,
-            self.planned_path, self._path_frozen, true_pose, true_speed, runner.finished, outcome)
+            self.planned_path, self._path_frozen, true_pose, true_speed, true_chamber, runner.finished, outcome)

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
+from missionbot import cli
 from missionbot.config import load_robot
 from missionbot.console.snapshot_json import snapshot_from_json
 from missionbot.console.terminal import change_lines, render
@@ -161,7 +162,7 @@ def test_change_lines_tell_phases_holds_and_faults(plain_run):
     assert sum("phase " in line for line in lines) == 8 and lines[-1].endswith("outcome completed")
 
 
-def test_progress_lines_and_status_as_the_readme_writes_them(tmp_path):
+def test_progress_lines_and_status_as_the_readme_writes_them(tmp_path, capsys, monkeypatch):
     """`missionbot run … --progress` without a TTY: one line per phase change and per fault; then
     `missionbot status --db F` and `--json` from another terminal."""
     shutil_copy = (ROOT / "missions" / "short.yaml").read_text()
@@ -183,14 +184,12 @@ def test_progress_lines_and_status_as_the_readme_writes_them(tmp_path):
                             cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60)
     assert status.returncode == 0, status.stderr
     assert "completed" in status.stdout and "plot-a" in status.stdout and "heartbeat" in status.stdout
-    facts = json.loads(subprocess.run(
-        [sys.executable, "-m", "missionbot.cli", "status", "--db", "runs/missionbot.db", "--json"],
-        cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60).stdout)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["status", "--db", "runs/missionbot.db", "--json"]) == 0
+    facts = json.loads(capsys.readouterr().out)
     assert facts["state"] == "completed" and facts["plots"][0]["waypoint_id"] == "plot-a"
     assert facts["live"]["outcome"] == "completed" and facts["live"]["faults"][0]["kind"] == "heartbeat_loss"
-    missing = subprocess.run([sys.executable, "-m", "missionbot.cli", "status", "--db", "nowhere.db"],
-                             cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60)
-    assert missing.returncode == 2 and "no journal" in missing.stderr
+    assert cli.main(["status", "--db", "nowhere.db"]) == 2 and "no journal" in capsys.readouterr().err
 
 
 def _free_port() -> int:

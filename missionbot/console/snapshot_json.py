@@ -30,4 +30,4 @@ def snapshot_from_json(d: dict) -> Snapshot:
         _tuple2(d.get("boundary")), tuple(_tuple2(k) for k in d.get("keep_outs") or ()),
         _tuple2(d.get("planned_path")), _tuple2(d.get("driven_path")),
         None if d.get("true_pose") is None else tuple(d["true_pose"]), d.get("true_speed_mps"),
-        d.get("finished", False), d.get("outcome"))
+        d.get("true_chamber"), d.get("finished", False), d.get("outcome"))

@@ -174,6 +174,7 @@ def build_page(console: WebConsole, token: str | None, source: str) -> None:
         loc = ui.label("").props('data-testid="localisation"')
         drive = ui.label("").props('data-testid="drive"')
         truth = ui.label("").props('data-testid="truth"')
+    clock = ui.label("").props('data-testid="clock"').classes("text-caption text-grey")
     alarms = ui.column().props('data-testid="alarms"')
     with ui.row():
         for name, text in (("pause", "Pause (B)"), ("resume", "Resume (A)"), ("acknowledge", "Acknowledge (Start)"),
@@ -205,9 +206,11 @@ def build_page(console: WebConsole, token: str | None, source: str) -> None:
             return
         state["seq"] = s.seq
         where.text = fmt.where_line(s) + (f"  outcome {s.outcome}" if s.outcome else "")
+        clock.text = f"t {s.t_s:.1f} s · snapshot {s.seq} of {s.wall_utc:.3f}"  # the latency benchmark reads it
         loc.text = fmt.localisation_line(s)
         drive.text = fmt.drive_line(s)
-        truth.text = "" if s.true_speed_mps is None else f"simulation truth: speed {s.true_speed_mps:.2f} m/s"
+        truth.text = "" if s.true_speed_mps is None else \
+            f"simulation truth: speed {abs(s.true_speed_mps):.2f} m/s, chamber {s.true_chamber}"
         field.content = field_svg(s, colour.value)
         alarms.clear()
         with alarms:
