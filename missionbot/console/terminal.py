@@ -28,6 +28,8 @@ def render(s) -> Group:
     c = s.closure
     if c is not None:
         bar = Table.grid(padding=(0, 1))
+        bar.add_column(width=30, no_wrap=True)
+        bar.add_column()
         bar.add_row(ProgressBar(total=max(c.duration_s, 1e-6), completed=c.duration_s - c.remaining_s, width=30),
                     Text(fmt.closure_line(c)))
         parts.append(bar)
