@@ -9,6 +9,7 @@ import json
 import math
 import os
 import queue
+import shutil
 import socket
 import subprocess
 import sys
@@ -162,33 +163,50 @@ def test_change_lines_tell_phases_holds_and_faults(plain_run):
     assert sum("phase " in line for line in lines) == 8 and lines[-1].endswith("outcome completed")
 
 
-def test_progress_lines_and_status_as_the_readme_writes_them(tmp_path, capsys, monkeypatch):
-    """`missionbot run … --progress` without a TTY: one line per phase change and per fault; then
-    `missionbot status --db F` and `--json` from another terminal."""
-    shutil_copy = (ROOT / "missions" / "short.yaml").read_text()
-    (tmp_path / "missions").mkdir()
-    (tmp_path / "missions" / "short.yaml").write_text(shutil_copy)
+def test_plain_lines_tell_faults_and_holds_as_they_latch(tmp_path):
+    """Without a TTY: a line per phase change, the fault when it latches, the hold with its key."""
+    from missionbot.console.terminal import TerminalStatus
+
     (tmp_path / "hb.yaml").write_text("pad: hb.pad.yaml\nfaults:\n"
                                       "  - {at_s: 3.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
     (tmp_path / "hb.pad.yaml").write_text("- {at_s: 6.0, press: start}\n- {at_s: 6.5, press: a}\n")
-    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", "missions/short.yaml", "--progress",
-                          "--no-record", "--scenario", "hb.yaml", "--db", "runs/missionbot.db"],
+    from missionbot.sim.pad import load_pad_script
+
+    robot, bus, out = load_robot("field"), SnapshotBus(), io.StringIO()
+    status = TerminalStatus(bus, file=out).start()
+    assert not status.live  # a StringIO is no terminal
+    scenario = load_scenario(tmp_path / "hb.yaml")
+    summary = run_mission(load_mission(ROOT / "missions" / "short.yaml"), robot, RunOptions(
+        record=False, db=str(tmp_path / "j.db"), scenario=scenario, snapshots=bus,
+        pad_script=load_pad_script(tmp_path / scenario.pad, robot.pad)))
+    status.stop()
+    lines = out.getvalue().splitlines()
+    assert summary["outcome"] == "completed"
+    fault = next(i for i, line in enumerate(lines) if "FAULT t=" in line and "heartbeat" in line)
+    hold = next(i for i, line in enumerate(lines) if "] FAULT: " in line and "Start acknowledge" in line)
+    assert float(lines[fault].split("t=")[1].split()[0]) == pytest.approx(3.0, abs=0.6)
+    assert abs(hold - fault) <= 2 and [line for line in lines if "phase Measure" in line]
+    assert lines[-1].endswith("outcome completed")
+
+
+def test_progress_and_status_as_the_readme_writes_them(tmp_path, capsys, monkeypatch):
+    """`missionbot run missions/short.yaml --progress` (no TTY: plain lines), then
+    `missionbot status --db runs/missionbot.db` from another terminal, and its --json."""
+    (tmp_path / "missions").mkdir()
+    shutil.copy(ROOT / "missions" / "short.yaml", tmp_path / "missions" / "short.yaml")
+    run = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", "missions/short.yaml", "--progress"],
                          cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    lines = run.stderr.splitlines()
-    assert any("FAULT" in line and "heartbeat" in line for line in lines)
-    assert any(line.split("] ")[-1].startswith("FAULT: ") and "Start acknowledge" in line for line in lines)
-    assert [line for line in lines if "phase Measure" in line]
-    assert lines[-1].endswith("outcome completed")
+    assert "phase Measure" in run.stderr and "outcome completed" in run.stderr
     status = subprocess.run([sys.executable, "-m", "missionbot.cli", "status", "--db", "runs/missionbot.db"],
                             cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=60)
     assert status.returncode == 0, status.stderr
-    assert "completed" in status.stdout and "plot-a" in status.stdout and "heartbeat" in status.stdout
+    assert ": completed" in status.stdout and "plot-a" in status.stdout and "phase Done" in status.stdout
     monkeypatch.chdir(tmp_path)
     assert cli.main(["status", "--db", "runs/missionbot.db", "--json"]) == 0
     facts = json.loads(capsys.readouterr().out)
     assert facts["state"] == "completed" and facts["plots"][0]["waypoint_id"] == "plot-a"
-    assert facts["live"]["outcome"] == "completed" and facts["live"]["faults"][0]["kind"] == "heartbeat_loss"
+    assert facts["live"]["outcome"] == "completed" and facts["outcome"] == "completed"
     assert cli.main(["status", "--db", "nowhere.db"]) == 2 and "no journal" in capsys.readouterr().err
 
 
