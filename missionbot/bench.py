@@ -206,8 +206,12 @@ def run_all(progress=None) -> dict:
 
 def main(as_json: bool) -> int:
     logging.getLogger("missionbot").setLevel(logging.ERROR)
-    progress = None if as_json else (lambda name: print(f"… {name}", file=sys.stderr, flush=True))
+    from .console.progress import StepBar
+
+    progress = None if as_json else StepBar(7, "bench: ")  # a bar on a terminal, "… step" lines elsewhere
     figures = run_all(progress)
+    if progress is not None:
+        progress.close()
     if as_json:
         print(json.dumps({key: figures.get(key) for key in KEYS} | {"extra": {k: v for k, v in figures.items()
                                                                              if k not in KEYS}}))

@@ -187,7 +187,9 @@ def run(args) -> int:
     if not args.json:
         print(f"{'id':14s} {'n':>3s} {'flux':>11s} {'se':>10s} {'method':14s} {'linear':>11s} {'robust':>11s} "
               f"{'HMR':>11s} {'kappa':>8s} {'kappa.max':>9s} flags")
-    for p in pending:
+    from .console.progress import track
+
+    for p in track(pending, "fluxes", min_items=200):  # a bar on a terminal for a large file
         if p.series is None:
             failed += 1
             _print({"id": p.id, "error": p.error}, args.json, f"{p.id[:14]:14s} error: {p.error}")
