@@ -126,8 +126,10 @@ def attached(args, opts):
 
             started.append(TerminalStatus(bus).start())
         if listen:
-            from .console.web import WebConsole
-
+            try:
+                from .console.web import WebConsole
+            except ImportError as exc:
+                raise ValueError(f"the web console needs NiceGUI: pip install -e '.[console]' ({exc})") from None
             opts.operator_inputs = queue.SimpleQueue()
             web = WebConsole(bus, listen[0], listen[1], token=token, control=args.console_control,
                              inputs=opts.operator_inputs)

@@ -123,6 +123,12 @@ class SnapshotBuilder:
                                   None if power is None else _finite(power.battery_voltage)))
         return DriveView(self.executive.mode.state, drive.healthy, tuple(nodes))
 
+    def _drive_now(self, outcome: str | None) -> DriveView:
+        """The run's last snapshot keeps the drive as the last tick saw it (it has been stood down since)."""
+        if outcome is None or getattr(self, "_last_drive", None) is None:
+            self._last_drive = self._drive()
+        return self._last_drive
+
     def _holds(self, now: float) -> tuple[Hold, ...]:
         typed = getattr(self.executive, "holds", None)  # #17's typed holds, where the executive has them
         if typed:
@@ -231,6 +237,6 @@ class SnapshotBuilder:
             self.seq, now, time.time(), self.mission.name, self.run_id, index,
             self.mission.waypoints[index].id if index < len(self.mission.waypoints) else None,
             runner.state, runner.paused_phase if runner.state in (m.PAUSED, m.RESUMING) else None,
-            runner.chamber.state, self._eta(pose), pose_view, self._localisation(now), self._drive(),
+            runner.chamber.state, self._eta(pose), pose_view, self._localisation(now), self._drive_now(outcome),
             self._holds(now), self._faults, self._closure(now), self._plots_now(), self.boundary, self.keep_outs,
             self.planned_path, self._path_frozen, true_pose, true_speed, true_chamber, runner.finished, outcome)

@@ -253,3 +253,20 @@ def test_journal_console_off_loopback_needs_its_token_and_is_read_only(plain_run
     finally:
         server.terminate()
         server.wait(timeout=10)
+
+
+def test_journal_alone_gives_the_plots_and_their_fluxes(tmp_path):
+    """A lockstep run without a live summary: `missionbot console --db F` and `status` still show
+    the mission's plots from the journal (and the mission file it names)."""
+    pytest.importorskip("nicegui")
+    from missionbot.console.web import JournalFeed
+
+    (tmp_path / "m.yaml").write_text(MISSION)
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    summary = run_mission(load_mission(tmp_path / "m.yaml"), load_robot("field"), RunOptions(
+        record=False, db=str(tmp_path / "j.db"), scenario=load_scenario(tmp_path / "s.yaml")))
+    feed = JournalFeed(str(tmp_path / "j.db"))
+    feed.poll()
+    snap = feed.bus.latest
+    assert snap.outcome == "completed" and snap.boundary and snap.plots[0].state == "measured"
+    assert snap.plots[0].flux == pytest.approx(summary["waypoints"][0]["flux"]["value"], rel=1e-6)

@@ -83,7 +83,8 @@ class WebConsole:
         while not self._server.started and time.monotonic() < deadline and self._thread.is_alive():
             time.sleep(0.05)
         if not self._server.started:
-            raise RuntimeError(f"the web console did not start on {self.host}:{self.port}")
+            _CURRENT = None
+            raise ValueError(f"the web console did not start on {self.host}:{self.port} (is the port in use?)")
         return self
 
     def stop(self) -> None:
