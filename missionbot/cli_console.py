@@ -138,7 +138,7 @@ def attached(args, opts):
                   file=sys.stderr, flush=True)
         yield
         if listen:
-            time.sleep(1.0)  # the pages get the run's last snapshot (its outcome) before the console stops
+            web.drain()  # the open pages get the run's last snapshot (its outcome) before the console stops
     finally:
         for part in reversed(started):
             part.stop()

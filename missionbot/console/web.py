@@ -36,6 +36,7 @@ class WebConsole:
         self.control = control and inputs is not None
         self.inputs = inputs
         self.actions: list[tuple[float, str, str]] = []  # what this console put on the queue
+        self.shown: dict[int, int] = {}  # each open page: the snapshot it shows last
         self._server = None
         self._thread: threading.Thread | None = None
 
@@ -86,6 +87,14 @@ class WebConsole:
             _CURRENT = None
             raise ValueError(f"the web console did not start on {self.host}:{self.port} (is the port in use?)")
         return self
+
+    def drain(self, timeout: float = 5.0) -> None:
+        """Until every open page shows the latest snapshot (a run's outcome), at most ``timeout``."""
+        latest, end = self.bus.latest, time.monotonic() + timeout
+        while latest is not None and time.monotonic() < end and any(v < latest.seq for v in list(self.shown.values())):
+            time.sleep(0.05)
+        if self.shown:
+            time.sleep(0.3)  # NiceGUI's outbox sends the last updates
 
     def stop(self) -> None:
         global _CURRENT
@@ -200,12 +209,15 @@ def build_page(console: WebConsole, token: str | None, source: str) -> None:
     columns = [{"name": c, "label": c, "field": c} for c in fmt.PLOT_HEADER]
     table = ui.table(columns=columns, rows=[], row_key="plot").props('data-testid="plots"').classes("w-full")
     state = {"seq": -1, "plots": None, "series": None}
+    page_key = id(state)
+    console.shown[page_key] = -1
+    ui.context.client.on_disconnect(lambda: console.shown.pop(page_key, None))
 
     def refresh() -> None:
         s = console.bus.latest
         if s is None or s.seq == state["seq"]:
             return
-        state["seq"] = s.seq
+        state["seq"] = console.shown[page_key] = s.seq
         where.text = fmt.where_line(s) + (f"  outcome {s.outcome}" if s.outcome else "")
         clock.text = f"t {s.t_s:.1f} s · snapshot {s.seq} of {s.wall_utc:.3f}"  # the latency benchmark reads it
         loc.text = fmt.localisation_line(s)
