@@ -184,7 +184,8 @@ def status_of(db: str, run: int | None = None) -> dict:
     elif live is not None and age is not None and age <= LIVE_STALE_S:
         state = "running"
     else:
-        state = "not heard" if live is not None or summary is not None else "running (no live summary)"
+        state = "not heard from (killed, or stopped without an end)" if live is not None else \
+            "unfinished (no live summary tells whether it still runs)"
     return {"run": info, "state": state, "progress": dict(progress) if progress else None, "plots": plots,
             "live": live, "live_age_s": None if age is None else round(age, 1), "summary": summary,
             "operator_actions": actions}

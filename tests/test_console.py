@@ -270,3 +270,16 @@ def test_journal_alone_gives_the_plots_and_their_fluxes(tmp_path):
     snap = feed.bus.latest
     assert snap.outcome == "completed" and snap.boundary and snap.plots[0].state == "measured"
     assert snap.plots[0].flux == pytest.approx(summary["waypoints"][0]["flux"]["value"], rel=1e-6)
+
+
+def test_the_console_imports_no_driver_session_or_simulator():
+    """DESIGN: the console sees a snapshot and sends executive inputs; it never reaches the robot."""
+    import ast
+
+    for path in sorted((ROOT / "missionbot" / "console").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            for name in names:
+                assert not any(part in ("drivers", "session", "sim", "runtime", "fsm") for part in name.split(".")), \
+                    f"{path.name} imports {name}"
