@@ -121,5 +121,6 @@ def test_pause_and_resume_from_the_page(tmp_path):
         if run.poll() is None:
             run.terminate()
             run.wait(timeout=10)
+            print("the run's own lines:\n" + run.stderr.read()[-4000:])  # shown when the test fails
     actions = sqlite3.connect(db).execute("SELECT source, action FROM operator_actions ORDER BY t").fetchall()
     assert actions == [("web:127.0.0.1", "pause"), ("web:127.0.0.1", "resume")]
