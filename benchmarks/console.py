@@ -148,7 +148,11 @@ def realtime_case(case: str, seconds: float) -> dict:
         from missionbot.console.web import WebConsole
 
         web = WebConsole(bus, "127.0.0.1", port, control=True, inputs=queue.SimpleQueue()).start()
-    if case == "page":
+    if case == "page-process":
+        from missionbot.console.web_process import WebConsoleProcess
+
+        web = WebConsoleProcess(bus, "127.0.0.1", port, control=True, inputs=queue.SimpleQueue()).start()
+    if case in ("page", "page-process"):
         browser = threading.Thread(target=_watch_page, args=(port, seconds, latencies), daemon=True)
         browser.start()
         time.sleep(4.0)  # the page is open before the loop is timed
@@ -171,7 +175,8 @@ def realtime_case(case: str, seconds: float) -> dict:
         web.stop()
     errors = sorted(abs((b - a) - 0.05) * 1e3 for a, b in zip(stamps, stamps[1:]))
     cpu = (usage1.ru_utime + usage1.ru_stime - usage0.ru_utime - usage0.ru_stime) / (wall1 - wall0)
-    out = {"case": case, "ticks": len(stamps), "period_err_p50_ms": round(errors[len(errors) // 2], 3),
+    out = {"case": case, "ticks": len(stamps), "period_err_max_ms": round(errors[-1], 1),
+           "period_err_p50_ms": round(errors[len(errors) // 2], 3),
            "period_err_p99_ms": round(errors[int(len(errors) * 0.99)], 3), "cpu_fraction": round(cpu, 3)}
     if latencies:
         latencies.sort()
@@ -215,7 +220,7 @@ def _watch_page(port: int, seconds: float, latencies: list) -> None:
         cpu0 = _children_cpu()
         t0 = time.monotonic()
         time.sleep(seconds + 2.0)
-        _LAST_BROWSER_CPU["cpu"] = round((_children_cpu() - cpu0) / (time.monotonic() - t0), 3)
+        _LAST_BROWSER_CPU["cpu"] = round((_children_cpu() - cpu0) / (time.monotonic() - t0), 3)  # with the console process
         latencies.extend(1e3 * x for x in page.evaluate("() => window.seen"))
         _LAST_BROWSER_CPU["phases"] = page.evaluate("() => window.phases")
         browser.close()
@@ -252,8 +257,8 @@ def main() -> None:
         print(json.dumps(realtime_case(args.case, args.realtime_s)))
         return
     print(json.dumps({"terminal_status": terminal_cost(args.repeat)}))
-    for case in ("none", "server", "page"):
-        if case == "page" and not Path(CHROMIUM).exists():
+    for case in ("none", "server", "page", "page-process"):
+        if case.startswith("page") and not Path(CHROMIUM).exists():
             print(json.dumps({"case": case, "skipped": f"no {CHROMIUM}"}))
             continue
         out = subprocess.run([sys.executable, __file__, "--case", case, "--realtime-s", str(args.realtime_s)],

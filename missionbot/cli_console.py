@@ -127,11 +127,13 @@ def attached(args, opts):
             started.append(TerminalStatus(bus).start())
         if listen:
             try:
-                from .console.web import WebConsole
+                import nicegui  # noqa: F401  (imported by the console's own process)
             except ImportError as exc:
                 raise ValueError(f"the web console needs NiceGUI: pip install -e '.[console]' ({exc})") from None
+            from .console.web_process import WebConsoleProcess
+
             opts.operator_inputs = queue.SimpleQueue()
-            web = WebConsole(bus, listen[0], listen[1], token=token, control=args.console_control,
+            web = WebConsoleProcess(bus, listen[0], listen[1], token=token, control=args.console_control,
                              inputs=opts.operator_inputs)
             started.append(web.start())
             print(f"console: {web.url}" + (f"  token {token}" if token and not args.console_token_file else ""),
