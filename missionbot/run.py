@@ -59,6 +59,8 @@ class RunOptions:
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
     stuck_after_s: float | None = None  # no phase change, no distance this long (simulated): outcome stuck
     truth_observer: object = None  # truth_observer(now, true_pose, runner) after every physics step (simulation)
+    snapshots: object = None  # a snapshot.SnapshotBus: the tick publishes one Snapshot to it (console, status)
+    operator_inputs: object = None  # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
 
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
@@ -132,6 +134,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                                  ekf.health.position_sigma if ekf.initialised else None,
                                  ekf.gps_integrity.step_onset)
         drive.new_faults.clear()
+        if opts.operator_inputs is not None:
+            _take_operator_inputs(now, opts.operator_inputs, executive, journal, run_id)
         command, enable = executive.tick(now, inputs)
         drive.set_command(command, enable)
         drive.tick(now)
@@ -141,6 +145,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             if progress_now != reported:  # a phase changed, a fault
                 reported = progress_now
                 _write_summary(recorder, summary_of(RUNNING))
+        if snapshots is not None:
+            opts.snapshots.publish(snapshots.build(now))
         if opts.observer is not None:
             opts.observer(now, session, executive)
         if stuck is not None and stuck.tick(now, (runner.index, runner.state, executive.mode.state),
@@ -170,6 +176,11 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             ({"stuck": stuck.as_json()} if stuck is not None and stuck.cause else {})
 
     reported = None  # (waypoint, phase, faults) of the summary last written beside the recording
+    snapshots = None
+    if opts.snapshots is not None:
+        from .snapshot_builder import SnapshotBuilder
+
+        snapshots = SnapshotBuilder(mission, robot, session, executive, runner, run_id)
     wall_start = time.monotonic()
     outcome, error = "failed", None
     stopped_by: list[int] = []
@@ -213,6 +224,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     summary = summary_of(outcome)
     if error:
         summary["error"] = error
+    if snapshots is not None:
+        opts.snapshots.publish(snapshots.build(session.clock.now(), outcome))
     if recorder is not None:
         recorder.finish(session.clock.now(), summary, mission)
         _write_summary(recorder, summary)
@@ -226,6 +239,19 @@ def _stopping_already(signum, _frame) -> None:
 def _position(sim, ekf) -> tuple[float, float] | None:
     pose = sim.true_pose if sim is not None else (ekf.pose if ekf.initialised else None)
     return None if pose is None else (pose.x, pose.y)
+
+
+def _take_operator_inputs(now: float, inputs, executive, journal, run_id: int) -> None:
+    """The console's presses: journaled with their source, then given to the executive as the pad's."""
+    import queue
+
+    while True:
+        try:
+            source, action, button = inputs.get_nowait()
+        except queue.Empty:
+            return
+        journal.log_action(run_id, now, source, action)
+        executive.remote_pressed.add(button)
 
 
 RUNNING = "running"  # the outcome in the summary a run keeps beside its recording until it ends
