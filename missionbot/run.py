@@ -180,7 +180,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     if opts.snapshots is not None:
         from .snapshot_builder import SnapshotBuilder
 
-        snapshots = SnapshotBuilder(mission, robot, session, executive, runner, run_id)
+        planned = [tuple(point) for leg in plan.as_json()["legs"] for point in leg["path"]]
+        snapshots = SnapshotBuilder(mission, robot, session, executive, runner, run_id, planned_path=planned)
     wall_start = time.monotonic()
     outcome, error = "failed", None
     stopped_by: list[int] = []

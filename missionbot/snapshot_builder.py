@@ -41,7 +41,7 @@ class SnapshotBuilder:
         self._series = _Series()
         self._series_list = None
         self.boundary = tuple(mission.boundary or ())
-        self.keep_outs = tuple(tuple(p) for p in (keep_outs or getattr(mission, "keep_out", None) or ()))
+        self.keep_outs = tuple(tuple(tuple(q) for q in p) for p in (keep_outs or mission.keep_outs or ()))
         self.planned_path = tuple(planned_path)
         chamber = robot.chamber
         from .flux.units import ppb_to_ug_n_per_m3
@@ -99,7 +99,7 @@ class SnapshotBuilder:
             ellipse = ellipse95(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]))
         except (AttributeError, IndexError, TypeError):
             ellipse = (RADIUS95_PER_SIGMA * sigma, RADIUS95_PER_SIGMA * sigma, 0.0)
-        radius = getattr(ekf.health, "radius95", None) or RADIUS95_PER_SIGMA * sigma  # #17 may give a better one
+        radius = ekf.radius95(*self.robot.chamber.offset_m)  # at the chamber, from the full covariance
         return p, PoseView(p.x, p.y, compass_deg(p.yaw), float(sigma), float(radius), ellipse)
 
     def _localisation(self, now: float) -> Localisation:
@@ -130,29 +130,22 @@ class SnapshotBuilder:
         return self._last_drive
 
     def _holds(self, now: float) -> tuple[Hold, ...]:
-        typed = getattr(self.executive, "holds", None)  # #17's typed holds, where the executive has them
-        if typed:
-            return tuple(Hold(str(getattr(h, "reason", h)), float(getattr(h, "start", getattr(h, "since", now))),
-                              getattr(h, "deadline", None), getattr(h, "key", None) or KEYS["self"],
-                              str(getattr(h, "kind", "hold"))) for h in typed)
         ex, runner, out = self.executive, self.runner, []
         if ex.mode.state in (modes.FAULT, modes.ESTOP):
             latched = [f for f in ex.faults if f.kind.value not in ("can_error", "malformed_frame", "bringup")]
             last = latched[-1] if latched else None
             reason = "e-stop" if ex.mode.state == modes.ESTOP else (last.text if last else "fault")
             out.append(Hold(reason, last.t if last else now, None, KEYS["fault"], "fault"))
-        if runner.state == m.PAUSED:
+        typed = getattr(ex, "hold", None)  # the executive's open hold: reason, start, deadline
+        if typed is not None:
+            inconsistent = typed.kind.value == "localisation_inconsistent"
+            out.append(Hold(typed.reason, typed.start_t, typed.deadline_t,
+                            KEYS["inconsistent" if inconsistent or typed.needs_operator else "self"], typed.kind.value))
+        elif runner.state == m.PAUSED and not out:
             since = next((t.t for t in reversed(runner.transitions) if t.dest == m.PAUSED), now)
-            if ex.hold_reason is not None:
-                inconsistent = ex.hold_reason.startswith("localisation inconsistent")
-                cfg = getattr(self.robot, "localisation", None)
-                limit = getattr(cfg, "inconsistent_hold_s", None) if inconsistent else None
-                out.append(Hold(ex.hold_reason, since, None if limit is None else since + limit,
-                                KEYS["inconsistent" if inconsistent else "self"], "hold"))
-            elif not out:
-                restart = runner.pause_reason == "restart"
-                out.append(Hold(runner.pause_reason or "paused", since, None,
-                                KEYS["restart" if restart else "paused"], "paused"))
+            restart = runner.pause_reason == "restart"
+            out.append(Hold(runner.pause_reason or "paused", since, None,
+                            KEYS["restart" if restart else "paused"], "paused"))
         return tuple(out)
 
     def _plots_now(self) -> tuple[PlotView, ...]:

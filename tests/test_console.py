@@ -102,9 +102,6 @@ def _share_inside(seen, phases) -> float:
                for s in posed) / len(posed)
 
 
-@pytest.mark.xfail(reason="the estimator's σ shrinks to ~1 mm while standing on RTK fixes whose errors are "
-                          "correlated (true error ~8 mm): the 95 % radius shown is 2.45σ until the estimator "
-                          "gives an honest one (health.radius95, which the snapshot takes when it exists)")
 def test_parked_radius95_holds_the_truth(plain_run):
     assert _share_inside(plain_run[2], ("LowerChamber", "Measure", "RaiseChamber")) >= 0.9
 
