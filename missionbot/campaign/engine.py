@@ -171,10 +171,15 @@ def _keep_violation(spec: CampaignSpec, out: Path, result: dict) -> None:
     (not just an outcome) the run is played again here with a recording."""
     task = RunTask(result["run"], result["seed"], _mission_index(spec, result), tuple(result["params"].items()))
     folder = out / "violations" / f"run-{task.run}"
-    logging.getLogger("missionbot").setLevel(logging.ERROR)
     job: RunJob = job_for(spec, task)
     if _recorded(result):
-        replay = execute(job, keep=folder)
+        quiet = logging.getLogger("missionbot")
+        level = quiet.level
+        quiet.setLevel(logging.ERROR)  # the replay's warnings are the violation's business, not the log's
+        try:
+            replay = execute(job, keep=folder)
+        finally:
+            quiet.setLevel(level)  # the campaign's own process logs as before
     else:  # an outcome only (aborted, stuck): the line replays it, with a recording when asked (--record F)
         write_files(job.files, folder)
         replay = result

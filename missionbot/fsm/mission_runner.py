@@ -329,10 +329,13 @@ class MissionRunner:
     def _goal(self) -> Goal:
         """The axle-centre pose that puts the chamber on the waypoint."""
         wp = self.waypoint
-        # a poor sky moves the estimate more from fix to fix than the tolerance: parking settles to
-        # what it can resolve (and the plot is flagged low_accuracy by its radius), not for ever
-        tolerance = max(wp.tolerance_m, self.settle_resolution_of() if self.settle_resolution_of else 0.0)
-        return Goal(axle_goal(self.robot, wp), tolerance, wp.tolerance_rad, wp.speed_mps, wp.reverse)
+        return Goal(axle_goal(self.robot, wp), self.parking_tolerance_m(), wp.tolerance_rad, wp.speed_mps, wp.reverse)
+
+    def parking_tolerance_m(self) -> float:
+        """A poor sky moves the estimate more from fix to fix than the tolerance: parking settles to
+        what it can resolve (and the plot is flagged low_accuracy by its radius), not for ever."""
+        resolution = self.settle_resolution_of() if self.settle_resolution_of else 0.0
+        return max(self.waypoint.tolerance_m, resolution)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
         if self.nav.planner is not None and pose is not None:

@@ -3,10 +3,12 @@ its park, whose staging is replanned inside the free space), slower near the fie
 new leg from where the robot is when its estimate drifts toward the margin (no fault latched)."""
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 
 from ..messages import DriveCommand, Pose
+from .plot_integrity import body_point
 
 logger = logging.getLogger(__name__)
 
@@ -19,9 +21,7 @@ MAX_DOUBT_M = 2.0  # the margin grows by at most this
 
 
 def chamber_at(robot, pose: Pose) -> tuple[float, float]:
-    forward, left = robot.chamber.offset_m
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    return pose.x + c * forward - s * left, pose.y + s * forward + c * left
+    return body_point(pose, robot.chamber.offset_m)
 
 
 def axle_goal(robot, wp) -> Pose:
@@ -54,7 +54,8 @@ class Navigation:
         wp = r.waypoint
         if wp.id != self._waypoint_id:
             self._waypoint_id, self.replans = wp.id, 0
-        self._target = target_of(wp)
+        # the tolerance the runner parks to (widened to what a poor sky's estimate can resolve)
+        self._target = dataclasses.replace(target_of(wp), tolerance_m=r.parking_tolerance_m())
         self.leg = None
         legs = self._legs_with_doubt()
         if legs is not None:  # the margin on top of the localisation's 95 % radius, where a leg fits so
