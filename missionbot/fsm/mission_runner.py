@@ -7,21 +7,21 @@ measurement by the mission's rule."""
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 
 from ..behaviors.approach import GracefulApproach
 from ..behaviors.goto import approach_config, park_config
 from ..behaviors.base import Goal, Status
 from ..behaviors.chamber import AdaptiveMeasurement, ChamberMove, Measurement
-from ..behaviors.measure import Sample, compute_flux, running_flux, sample_of
+from ..behaviors.measure import Sample, running_flux, sample_of
 from ..behaviors.graceful import MotionLimits
 from ..behaviors.park import PrecisionPark
 from ..config import RobotConfig
-from ..messages import DriveCommand, Pose, wrap_angle as wrap
+from ..messages import DriveCommand, Pose
 from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
+from .measurement_close import close_measurement
 from .navigation import Navigation, axle_goal, chamber_at
 from .plot_integrity import PlotIntegrity
 from .results import WaypointResult, earlier_results
@@ -267,7 +267,7 @@ class MissionRunner:
             self.measure_flags.add("gps_inconsistent")  # under way: kept, and flagged
         if state in (m.LOWER, m.RAISE):
             if self.chamber.move is None and self.chamber.state == ("down" if state == m.LOWER else "up"):
-                self._task_done(now, pose)
+                self.task_done(now, pose)
             # a timeout is a fault for the executive (chamber_fault): it pauses, an operator acknowledges
         elif state in (m.MEASURE, m.WAIT):
             before = self.behaviour.done_s
@@ -275,7 +275,7 @@ class MissionRunner:
                 if state == m.MEASURE:
                     self._measurement_done(now, pose)
                 else:
-                    self._task_done(now, pose)
+                    self.task_done(now, pose)
             elif state == m.MEASURE and int(self.behaviour.done_s) != int(before):
                 self.journal.measured_so_far(self.measurement_id, self.behaviour.done_s)  # each second
         elif state == m.NEXT:
@@ -298,32 +298,7 @@ class MissionRunner:
         return running_flux(self.samples, self.closure_t, self.robot.chamber)
 
     def _measurement_done(self, now: float, pose: Pose | None) -> None:
-        """The flux, then the record's close and the next phase in one transaction: a kill leaves
-        either the measurement open (and the phase Measure) or both done."""
-        result, wp_result = None, self.results[self.index]
-        true_flux = self.gas_truth() if self.gas_truth is not None else None
-        place = tuple(sorted(self.measure_flags))
-        closure_s = self.behaviour.done_s
-        stop_reason = getattr(self.behaviour, "stop_reason", None) or "fixed"
-        if self.gas_present:
-            result = compute_flux(self.samples, self.closure_t if self.closure_t is not None else now,
-                                  self.robot.chamber, self.robot.gas, f"{self.mission.name}/{self.waypoint.id}",
-                                  self.robot.gas.selection)
-            fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags + place,
-                                true_flux, closure_s, stop_reason, result.dead_band_s, result.mdf, result.f_detect)
-        else:
-            fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux, closure_s, stop_reason)
-        with self.journal.transaction():
-            self.journal.close_measurement(self.measurement_id, now, self.behaviour.done_s, "completed")
-            self.journal.set_flux(self.measurement_id, fields)
-            self.plots.closed(self.measurement_id, now)
-            self.measurement_id = None
-            self.measure_done_s = 0.0
-            wp_result.measured = True
-            if result is not None:
-                wp_result.take_flux(result, true_flux, closure_s, stop_reason)
-            wp_result.flags = sorted(set(wp_result.flags) | set(fields.flags))
-            self._task_done(now, pose)
+        close_measurement(self, now, pose)
 
     # -- phases --------------------------------------------------------------------------------
     def _goal(self) -> Goal:
@@ -360,17 +335,9 @@ class MissionRunner:
             return
         wp, result = self.waypoint, self.results[self.index]
         result.arrived, result.time_s, result.attempts = True, now, self.attempt + 1
-        goal = self._goal().pose
-        cx, cy = chamber_at(self.robot, pose)  # the errors are the chamber's; the axle's beside them
-        result.park_error_est_m = math.hypot(cx - wp.x, cy - wp.y)
-        result.park_error_axle_est_m = math.hypot(pose.x - goal.x, pose.y - goal.y)
-        result.park_error_est_deg = abs(math.degrees(wrap(pose.yaw - wp.yaw)))
-        if self.truth is not None:
-            true = self.truth()
-            tx, ty = chamber_at(self.robot, true)
-            result.park_error_true_m = math.hypot(tx - wp.x, ty - wp.y)
-            result.park_error_axle_true_m = math.hypot(true.x - goal.x, true.y - goal.y)
-            result.park_error_true_deg = abs(math.degrees(wrap(true.yaw - wp.yaw)))
+        true = self.truth() if self.truth is not None else None
+        result.take_parking(wp, self._goal().pose, chamber_at(self.robot, pose), pose,
+                            true, None if true is None else chamber_at(self.robot, true))
         result.position_sigma_m = self.position_sigma
         result.radius95_m = self.radius95_of(*self.measure_point) if self.radius95_of is not None else None
         self.measure_flags = {"gps_operator_shift"} if self.operator_shift else set()
@@ -432,7 +399,7 @@ class MissionRunner:
             self.behaviour = Measurement(task.duration_s)
             self.behaviour.start(now)
 
-    def _task_done(self, now: float, pose: Pose | None) -> None:
+    def task_done(self, now: float, pose: Pose | None) -> None:
         self.task_index += 1
         self._start_task(now, pose, f"{self.waypoint.tasks[self.task_index - 1].kind} done")
 

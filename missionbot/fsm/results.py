@@ -2,9 +2,11 @@
 flux and flags; and, for a resumed run, what the earlier runs of it had already done."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from ..behaviors.measure import UNITS, FluxResult
+from ..messages import Pose, wrap_angle
 
 
 @dataclass
@@ -33,6 +35,17 @@ class WaypointResult:
             if isinstance(value, float):
                 out[key] = round(value, 4)
         return out
+
+    def take_parking(self, wp, goal: Pose, chamber: tuple[float, float], pose: Pose,
+                     true: Pose | None = None, true_chamber: tuple[float, float] | None = None) -> None:
+        """Where it parked: the chamber's errors against the waypoint, the axle's against its goal."""
+        self.park_error_est_m = math.hypot(chamber[0] - wp.x, chamber[1] - wp.y)
+        self.park_error_axle_est_m = math.hypot(pose.x - goal.x, pose.y - goal.y)
+        self.park_error_est_deg = abs(math.degrees(wrap_angle(pose.yaw - wp.yaw)))
+        if true is not None:
+            self.park_error_true_m = math.hypot(true_chamber[0] - wp.x, true_chamber[1] - wp.y)
+            self.park_error_axle_true_m = math.hypot(true.x - goal.x, true.y - goal.y)
+            self.park_error_true_deg = abs(math.degrees(wrap_angle(true.yaw - wp.yaw)))
 
     def take_flux(self, result: FluxResult, true_flux: float | None, closure_s: float | None = None,
                   stop_reason: str | None = None) -> None:
