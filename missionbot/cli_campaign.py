@@ -42,8 +42,11 @@ def run(args) -> int:
         print("campaign: --out DIR is needed", file=sys.stderr)
         return 2
     spec = load_campaign(args.spec)
+    from .console.progress import campaign_progress
+
+    progress = campaign_progress(args.quiet)
     try:
-        result = run_campaign(spec, Path(args.out), args.workers, args.scheduler, progress=not args.quiet,
+        result = run_campaign(spec, Path(args.out), args.workers, args.scheduler, progress=progress,
                               limit=args.limit, retry_failed=args.retry_failed, force_new=args.force_new)
     except CampaignError as exc:
         print(f"campaign: {exc}", file=sys.stderr)
@@ -52,6 +55,9 @@ def run(args) -> int:
         print("\ncampaign: interrupted; what was queued is cancelled, the stored runs are kept "
               "(run the same command to continue)", file=sys.stderr)
         return 130
+    finally:
+        if hasattr(progress, "close"):
+            progress.close()
     state = "complete" if result["complete"] else f"stopped after {result['done']} of {result['runs']}"
     print(f"campaign {state}: {result['ran_now']} runs now in {result['wall_s']:.1f} s, "
           f"{result['violations']} with invariant violations; tables in {args.out}")

@@ -58,10 +58,44 @@ class StepBar:
             self._progress.stop()
 
 
+class RunsBar:
+    """A campaign's bar on a terminal: ``bar(result, done, total)`` per stored run (the campaign
+    engine's progress callback), the runs with violations counted beside it; ``bar.close()``."""
+
+    def __init__(self):
+        self._progress = None
+        self._task = None
+        self.violations = 0
+
+    def __call__(self, result: dict, done: int, total: int) -> None:
+        self.violations += bool(result.get("violations"))
+        if self._progress is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self._progress = Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
+                                      TextColumn("{task.fields[violations]} with violations"),
+                                      TimeRemainingColumn(), console=_console())
+            self._progress.start()
+            self._task = self._progress.add_task("runs", total=total, violations=0)
+        self._progress.update(self._task, completed=done, total=total, violations=self.violations)
+
+    def close(self) -> None:
+        if self._progress is not None:
+            self._progress.stop()
+
+
+def campaign_progress(quiet: bool):
+    """What ``missionbot campaign`` reports as runs come in: a bar on a terminal, else the engine's
+    plain line (True), or nothing."""
+    if quiet:
+        return False
+    return RunsBar() if _terminal() else True
+
+
 def _console():
     from rich.console import Console
 
     return Console(file=sys.stderr)
 
 
-__all__ = ["track", "StepBar", "Iterable"]
+__all__ = ["track", "StepBar", "RunsBar", "campaign_progress", "Iterable"]
