@@ -4,6 +4,7 @@ Wires the session (clock, CAN drive, GPS, IMU, localiser), the pad, the journal 
 executive into the tick loop, and writes the run summary."""
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import json
 import logging
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .behaviors.goto import motion_limits
+from .clock import WallClock
 from .config import RobotConfig
 from .drivers.gamepad import Gamepad
 from .fsm.executive import Executive, ExecutiveInputs
@@ -59,6 +61,7 @@ class RunOptions:
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
     stuck_after_s: float | None = None  # no phase change, no distance this long (simulated): outcome stuck
     truth_observer: object = None  # truth_observer(now, true_pose, runner) after every physics step (simulation)
+    flux_off_tick: bool | None = None  # fit fluxes on a worker thread; None: so in real time (a wall clock)
     snapshots: object = None  # a snapshot.SnapshotBus: the tick publishes one Snapshot to it (console, status)
     operator_inputs: object = None  # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
 
@@ -100,6 +103,9 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive.acknowledge_hook = drive.acknowledge
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
     runner.radius95_of = localiser.ekf.radius95
+    off_tick = opts.flux_off_tick if opts.flux_off_tick is not None else isinstance(session.clock, WallClock)
+    if off_tick and gas is not None:  # a flux's fits take longer than the controllers' heartbeat watch
+        runner.flux_pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="flux")
     runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:
@@ -218,6 +224,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                 drive.tick(session.clock.now())
             session.close()
         finally:
+            if runner.flux_pool is not None:
+                runner.flux_pool.shutdown(wait=False, cancel_futures=True)
             journal.end_run(run_id, outcome)
             journal.close()
             for sig, handler in previous.items():

@@ -108,3 +108,35 @@ def test_continue_after_an_analyzer_silent_pause_is_a_fresh_closure_kept_beside_
     with sqlite3.connect(tmp_path / "journal.db") as db:
         kept = dict(db.execute("SELECT measurement_id, COUNT(*) FROM samples GROUP BY measurement_id").fetchall())
     assert kept[records[0]["id"]] >= 15 and kept[records[1]["id"]] >= 55  # both series kept
+
+
+def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(tmp_path, monkeypatch):
+    """gasfluxes' f.detect simulates hundreds of zero-flux series (~0.5 s), longer than the
+    controllers' 300 ms watch on the master heartbeat: in real time the fits run off the tick,
+    which goes on (chamber down, phase Measure) until the flux is committed with the phase change."""
+    import time
+
+    from missionbot.fsm import measurement_close
+
+    fit = measurement_close.compute_flux
+
+    def slow_fit(*args, **kwargs):
+        time.sleep(0.6)
+        return fit(*args, **kwargs)
+
+    monkeypatch.setattr(measurement_close, "compute_flux", slow_fit)
+    gaps, last = [], []
+
+    def observer(now, session, executive):
+        t = time.perf_counter()
+        if last:
+            gaps.append(t - last[0])
+        last[:] = [t]
+
+    summary = _run(tmp_path, "gas: {fluxes: {plot-1: 150, plot-2: 60}}\n", flux_off_tick=True, observer=observer)
+    assert summary["outcome"] == "completed"
+    assert all(w["measured"] and w["flux"]["value"] is not None for w in summary["waypoints"])
+    assert max(gaps) < 0.3, max(gaps)  # no tick waited for the 0.6 s fit
+    records = [r for r in _records(tmp_path) if r["status"] == "completed"]
+    assert len(records) == 2 and all(r["flux"] is not None and r["end_t"] is not None for r in records)
+    assert [w["flux"]["value"] for w in summary["waypoints"]] == pytest.approx([r["flux"] for r in records], abs=1e-3)

@@ -2,29 +2,60 @@
 next phase in one transaction (the mission runner's, split out for size)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 from ..behaviors.measure import compute_flux
 from ..messages import Pose
 from ..record.journal import FluxFields
 
 
+@dataclass
+class PendingFlux:
+    """A measurement that has ended, its flux not yet committed: the closure as it ended, and the
+    fit's work (a future on the flux pool, its arguments to fit here, or None without an analyzer)."""
+
+    closure_s: float
+    stop_reason: str
+    work: Any
+
+
 def close_measurement(runner, now: float, pose: Pose | None) -> None:
     """The flux, then the record's close and the next phase in one transaction: a kill leaves
-    either the measurement open (and the phase Measure) or both done."""
-    result, wp_result = None, runner.results[runner.index]
+    either the measurement open (and the phase Measure) or both done. With ``runner.flux_pool``
+    (a real-time run) the fits run there, off the tick: a gasfluxes f.detect simulates hundreds of
+    zero-flux series (~0.5 s), longer than the controllers' 300 ms watch on our heartbeat, so the
+    tick goes on (the chamber down, the phase Measure) until the flux is ready."""
+    wp_result = runner.results[runner.index]
     true_flux = runner.gas_truth() if runner.gas_truth is not None else None
     place = tuple(sorted(runner.measure_flags))
-    closure_s = runner.behaviour.done_s
-    stop_reason = getattr(runner.behaviour, "stop_reason", None) or "fixed"
-    if runner.gas_present:
-        result = compute_flux(runner.samples, runner.closure_t if runner.closure_t is not None else now,
-                              runner.robot.chamber, runner.robot.gas, f"{runner.mission.name}/{runner.waypoint.id}",
-                              runner.robot.gas.selection)
+    if runner.pending_flux is None:
+        closure_s = runner.behaviour.done_s
+        stop_reason = getattr(runner.behaviour, "stop_reason", None) or "fixed"
+        work = None
+        if runner.gas_present:
+            args = (list(runner.samples), runner.closure_t if runner.closure_t is not None else now,
+                    runner.robot.chamber, runner.robot.gas, f"{runner.mission.name}/{runner.waypoint.id}",
+                    runner.robot.gas.selection)
+            work = runner.flux_pool.submit(compute_flux, *args) if runner.flux_pool is not None else args
+        runner.pending_flux = PendingFlux(closure_s, stop_reason, work)
+    pending = runner.pending_flux
+    if hasattr(pending.work, "done") and not pending.work.done():
+        return  # still fitting: asked again next tick
+    result = None
+    if isinstance(pending.work, tuple):
+        result = compute_flux(*pending.work)
+    elif pending.work is not None:
+        result = pending.work.result()
+    runner.pending_flux = None
+    closure_s, stop_reason = pending.closure_s, pending.stop_reason
+    if result is not None:
         fields = FluxFields(result.value, result.se, result.method, result.n, result.r, result.flags + place,
                             true_flux, closure_s, stop_reason, result.dead_band_s, result.mdf, result.f_detect)
     else:
         fields = FluxFields(None, None, None, 0, None, ("no_analyzer",) + place, true_flux, closure_s, stop_reason)
     with runner.journal.transaction():
-        runner.journal.close_measurement(runner.measurement_id, now, runner.behaviour.done_s, "completed")
+        runner.journal.close_measurement(runner.measurement_id, now, closure_s, "completed")
         runner.journal.set_flux(runner.measurement_id, fields)
         runner.plots.closed(runner.measurement_id, now)
         runner.measurement_id = None

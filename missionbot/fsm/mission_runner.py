@@ -86,6 +86,8 @@ class MissionRunner:
         self.plots = PlotIntegrity(self.results, journal)
         self.now = 0.0
         self.chamber_down_input = None  # the chamber-down switch's reader, where chamber.down_input names one
+        self.flux_pool = None  # an executor for the flux fits off the tick (real-time runs); None: fitted in the tick
+        self.pending_flux = None  # a measurement ended, its flux being fitted (measurement_close.PendingFlux)
         self.nav = Navigation(self, planner)  # the planned legs (planning.plan.MissionPlanner), or none
         if progress is not None:
             self._restore(progress)
@@ -187,6 +189,7 @@ class MissionRunner:
             self.paused_phase = self.state
         self.pause_reason = reason
         if self.state == m.MEASURE and self.measurement_id is not None:
+            self.pending_flux = None  # a fit under way is dropped: the record closes as interrupted
             self.measure_done_s = self.behaviour.done_s
             flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
             with self.journal.transaction():  # the record's close and the pause: one commit
@@ -284,7 +287,7 @@ class MissionRunner:
 
     def on_gas(self, readings) -> None:
         """The analyzer's records of this tick: kept (and journaled) while a measurement runs."""
-        if self.state != m.MEASURE or self.measurement_id is None or not readings:
+        if self.state != m.MEASURE or self.measurement_id is None or not readings or self.pending_flux is not None:
             return
         fresh = [sample_of(r, self.robot.gas.gas) for r in readings
                  if self.closure_t is not None and r.t >= self.closure_t]
