@@ -226,10 +226,12 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         finally:
             if runner.flux_pool is not None:
                 runner.flux_pool.shutdown(wait=False, cancel_futures=True)
-            journal.end_run(run_id, outcome)
-            journal.close()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+            try:
+                journal.end_run(run_id, outcome)
+                journal.close()
+            finally:  # Ctrl-C works again after the run, whatever the journal did
+                for sig, handler in previous.items():
+                    signal.signal(sig, handler)
     summary = summary_of(outcome)
     if error:
         summary["error"] = error

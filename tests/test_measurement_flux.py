@@ -140,3 +140,20 @@ def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(t
     records = [r for r in _records(tmp_path) if r["status"] == "completed"]
     assert len(records) == 2 and all(r["flux"] is not None and r["end_t"] is not None for r in records)
     assert [w["flux"]["value"] for w in summary["waypoints"]] == pytest.approx([r["flux"] for r in records], abs=1e-3)
+
+
+def test_a_fit_that_never_ends_closes_the_record_without_a_flux_at_its_deadline(tmp_path, monkeypatch):
+    import threading
+
+    from missionbot.fsm import measurement_close
+
+    release = threading.Event()
+    monkeypatch.setattr(measurement_close, "compute_flux", lambda *a, **k: release.wait(5.0))
+    monkeypatch.setattr(measurement_close, "FIT_DEADLINE_S", 0.3)
+    try:
+        summary = _run(tmp_path, "gas: {fluxes: {plot-1: 150, plot-2: 60}}\n", flux_off_tick=True)
+    finally:
+        release.set()
+    assert summary["outcome"] == "completed"  # the robot went on: no wait for ever with the chamber down
+    for record in _records(tmp_path):
+        assert record["status"] == "completed" and record["flux"] is None and "fit_timeout" in record["flags"]

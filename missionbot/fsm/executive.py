@@ -276,6 +276,6 @@ class Executive:
             return self._hold(now, INCONSISTENT)
         if runner.in_motion_phase and not inputs.localisation_ok:
             return self._hold(now, "localisation unhealthy")
-        if runner.state == m.MEASURE and not inputs.gas_ok:  # the chamber comes up; back when it is heard again
+        if runner.state == m.MEASURE and not inputs.gas_ok and runner.pending_flux is None:  # chamber up; back when heard
             return self._hold(now, GAS_SILENT)
         return runner.tick(now, inputs.pose), True

@@ -189,8 +189,9 @@ class MissionRunner:
             self.paused_phase = self.state
         self.pause_reason = reason
         if self.state == m.MEASURE and self.measurement_id is not None:
-            self.pending_flux = None  # a fit under way is dropped: the record closes as interrupted
-            self.measure_done_s = self.behaviour.done_s
+            ended = self.pending_flux  # the closure had ended, its fit under way: dropped, the record interrupted
+            self.pending_flux = None
+            self.measure_done_s = ended.closure_s if ended is not None else self.behaviour.done_s
             flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
             with self.journal.transaction():  # the record's close and the pause: one commit
                 self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
@@ -272,6 +273,8 @@ class MissionRunner:
             if self.chamber.move is None and self.chamber.state == ("down" if state == m.LOWER else "up"):
                 self.task_done(now, pose)
             # a timeout is a fault for the executive (chamber_fault): it pauses, an operator acknowledges
+        elif state == m.MEASURE and self.pending_flux is not None:
+            self._measurement_done(now, pose)  # the closure has ended: its flux is being fitted off the tick
         elif state in (m.MEASURE, m.WAIT):
             before = self.behaviour.done_s
             if self.behaviour.tick(now) is Status.SUCCESS:

@@ -88,7 +88,7 @@ class Navigation:
             f, legs = self.planner.field, self.planner.legs
             wider = Field(list(f.boundary.exterior.coords), [list(k.exterior.coords) for k in f.keep_outs], f.plots,
                           f.clearance, f.margin + key)
-            self._doubt = {key: LegPlanner(wider, legs.footprint, legs.limits, legs.approach_cfg, legs.park_cfg)}
+            self._doubt[key] = LegPlanner(wider, legs.footprint, legs.limits, legs.approach_cfg, legs.park_cfg)
         return self._doubt[key]
 
     def park(self):
