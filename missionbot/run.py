@@ -8,6 +8,7 @@ import concurrent.futures
 import contextlib
 import json
 import logging
+import multiprocessing
 import os
 import signal
 import threading
@@ -61,7 +62,7 @@ class RunOptions:
     viewer_port: int = VIEWER_PORT  # of the viewer on 127.0.0.1 that --view streams to
     stuck_after_s: float | None = None  # no phase change, no distance this long (simulated): outcome stuck
     truth_observer: object = None  # truth_observer(now, true_pose, runner) after every physics step (simulation)
-    flux_off_tick: bool | None = None  # fit fluxes on a worker thread; None: so in real time (a wall clock)
+    flux_pool: object = None  # an executor for the flux fits off the tick; None: a worker process in real time
     snapshots: object = None  # a snapshot.SnapshotBus: the tick publishes one Snapshot to it (console, status)
     operator_inputs: object = None  # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
 
@@ -103,9 +104,12 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive.acknowledge_hook = drive.acknowledge
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
     runner.radius95_of = localiser.ekf.radius95
-    off_tick = opts.flux_off_tick if opts.flux_off_tick is not None else isinstance(session.clock, WallClock)
-    if off_tick and gas is not None:  # a flux's fits take longer than the controllers' heartbeat watch
-        runner.flux_pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="flux")
+    runner.flux_pool = opts.flux_pool
+    if runner.flux_pool is None and gas is not None and isinstance(session.clock, WallClock):
+        # a flux's fits take longer than the controllers' watch on our heartbeat: in another process
+        # (a thread would hold the GIL against the tick), started now, before anything moves
+        runner.flux_pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        runner.flux_pool.submit(int)
     runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:

@@ -1,6 +1,7 @@
 """The gas analyzer in the mission: every measurement ends with a flux in its record, committed
 with the phase change; an analyzer that goes silent holds the mission, flags the record and the
 measure_interrupted rule redoes it; a measurement without an analyzer says so."""
+import concurrent.futures
 import csv
 import io
 import json
@@ -133,7 +134,8 @@ def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(t
             gaps.append(t - last[0])
         last[:] = [t]
 
-    summary = _run(tmp_path, "gas: {fluxes: {plot-1: 150, plot-2: 60}}\n", flux_off_tick=True, observer=observer)
+    summary = _run(tmp_path, "gas: {fluxes: {plot-1: 150, plot-2: 60}}\n", observer=observer,
+                   flux_pool=concurrent.futures.ThreadPoolExecutor(1))  # a real-time run's is a process
     assert summary["outcome"] == "completed"
     assert all(w["measured"] and w["flux"]["value"] is not None for w in summary["waypoints"])
     assert max(gaps) < 0.3, max(gaps)  # no tick waited for the 0.6 s fit
@@ -151,7 +153,8 @@ def test_a_fit_that_never_ends_closes_the_record_without_a_flux_at_its_deadline(
     monkeypatch.setattr(measurement_close, "compute_flux", lambda *a, **k: release.wait(5.0))
     monkeypatch.setattr(measurement_close, "FIT_DEADLINE_S", 0.3)
     try:
-        summary = _run(tmp_path, "gas: {fluxes: {plot-1: 150, plot-2: 60}}\n", flux_off_tick=True)
+        summary = _run(tmp_path, "gas: {fluxes: {plot-1: 150, plot-2: 60}}\n",
+                       flux_pool=concurrent.futures.ThreadPoolExecutor(1))
     finally:
         release.set()
     assert summary["outcome"] == "completed"  # the robot went on: no wait for ever with the chamber down
