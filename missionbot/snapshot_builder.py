@@ -206,8 +206,15 @@ class SnapshotBuilder:
         fit = linear_fit([p[0] for p in pairs], [p[1] for p in pairs], 1.0)
         if not fit.ok:
             return None
-        return RunningFit(len(pairs), fit.f0, fit.c0, fit.f0 * self._flux_per_slope,
-                          (fit.f0_se or 0.0) * self._flux_per_slope)
+        flux, se = fit.f0 * self._flux_per_slope, (fit.f0_se or 0.0) * self._flux_per_slope
+        runner = self.runner
+        if runner.closure_t is not None:  # the flux ± SE an adaptive closure stops on (instrument time, lag,
+            from .behaviors.measure import running_flux  # its AR(1)-widened SE), where it has enough points
+
+            same = running_flux(runner.samples, runner.closure_t, self.robot.chamber)
+            if same is not None:
+                flux, se = same
+        return RunningFit(len(pairs), fit.f0, fit.c0, flux, se)
 
     # -- the snapshot ---------------------------------------------------------------------------
     def build(self, now: float, outcome: str | None = None) -> Snapshot:

@@ -280,3 +280,28 @@ def test_the_console_imports_no_driver_session_or_simulator():
             for name in names:
                 assert not any(part in ("drivers", "session", "sim", "runtime", "fsm") for part in name.split(".")), \
                     f"{path.name} imports {name}"
+
+
+def test_the_running_flux_shown_is_the_one_an_adaptive_closure_stops_on(tmp_path):
+    """The operator reads the same flux ± SE as the closure's own stopping rule (instrument time,
+    tubing lag and dead band, the AR(1)-widened SE), not a second fit of its own."""
+    from missionbot.behaviors.measure import running_flux
+
+    (tmp_path / "m.yaml").write_text(MISSION)
+    # the independent soil: its analyzer noise is AR(1), so the stopping rule's SE is widened
+    (tmp_path / "s.yaml").write_text("gas: {soil: diffusion, fluxes: {plot-a: 150}}\n")
+    bus, seen, compared = SnapshotBus(), [], []
+    bus.subscribe(seen.append)
+
+    def observer(now, session, executive):
+        fit = seen[-1].closure.fit if seen and seen[-1].closure is not None else None
+        runner = executive.runner
+        if fit is not None and (not compared or compared[-1][0] != (fit.flux, fit.flux_se)):
+            compared.append(((fit.flux, fit.flux_se), running_flux(runner.samples, runner.closure_t, session.robot.chamber)))
+
+    opts = RunOptions(seed=3, record=False, db=str(tmp_path / "j.db"), scenario=load_scenario(tmp_path / "s.yaml"),
+                      snapshots=bus, observer=observer, max_sim_s=200)
+    assert run_mission(load_mission(tmp_path / "m.yaml"), load_robot("field"), opts)["outcome"] == "completed"
+    same = [(shown, rule) for shown, rule in compared if rule is not None]
+    assert len(same) >= 5
+    assert all(shown == pytest.approx(rule) for shown, rule in same)
