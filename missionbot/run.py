@@ -75,6 +75,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     mission, _ = ordered(mission, planner, scenario.start.pose)
     planner.mission = mission
     plan = planner.plan(scenario.start.pose, list(range(len(mission.waypoints))))
+    plan_json = plan.as_json()  # once: the summary is written at every phase change
     session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
                            scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
                            imu_device=opts.imu_device, gas_device=opts.gas_device,
@@ -172,7 +173,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             "faults": [f.as_json() for f in executive.faults],
             "can": session.link.counters.as_json(),
             "realtime": session.realtime.as_json(),
-            "plan": plan.as_json() | {"replans": sum(1 for t in runner.transitions if "replanned" in t.cause)},
+            "plan": plan_json | {"replans": sum(1 for t in runner.transitions if "replanned" in t.cause)},
             "drive_notes": list(drive.notes),
             "holds": [h.as_json() for h in executive.holds],
             "events": sorted([e.as_json() for e in localiser.ekf.events] + executive.events, key=lambda e: e["t_s"]),
@@ -190,7 +191,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     if opts.snapshots is not None:
         from .snapshot_builder import SnapshotBuilder
 
-        planned = [tuple(point) for leg in plan.as_json()["legs"] for point in leg["path"]]
+        planned = [tuple(point) for leg in plan_json["legs"] for point in leg["path"]]
         snapshots = SnapshotBuilder(mission, robot, session, executive, runner, run_id, planned_path=planned)
     wall_start = time.monotonic()
     outcome, error = "failed", None

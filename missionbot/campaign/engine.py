@@ -158,8 +158,8 @@ def _engine(jobs, workers: int | None, scheduler: str | None, mark: dict):
     return dask_results(jobs, scheduler, workers, mark["spec_hash"], mark["code_version"])
 
 
-RECORDED_KINDS = {"misplaced", "misleading", "measured_twice", "one_wheel", "boundary", "keep_out", "plot_trampled",
-                  "exception"}  # a run with one of these is played again with a recording; others keep their files
+RECORDED_KINDS = set(invariants.KINDS) - {"outcome", "worker_lost"}  # a broken invariant (or an exception) is
+# played again with a recording; an outcome or a lost worker keeps its files
 
 
 def _recorded(result: dict) -> bool:
