@@ -86,3 +86,14 @@ def test_diagrams_are_mermaid():
     text = cia402.diagram()
     assert "stateDiagram" in text and "OperationEnabled" in text and "fault_reset" in text
     assert "heartbeat_timeout" in nmt.diagram()
+
+
+def test_a_heartbeat_heard_while_resetting_is_stale_and_ignored_only_the_boot_up_counts():
+    from missionbot.fsm import nmt
+
+    node = nmt.NodeNmtState("left")
+    node.reset_sent()
+    assert node.heard(0x05) is False and node.state == nmt.RESETTING  # sent before our reset command
+    assert node.heard(0x7F) is False and node.state == nmt.RESETTING
+    assert node.heard(0x00) is True and node.state == nmt.PRE_OPERATIONAL
+    assert node.heard(0x05) is True and node.state == nmt.OPERATIONAL

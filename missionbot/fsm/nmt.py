@@ -47,6 +47,8 @@ class NodeNmtState:
         trigger = HEARTBEAT_TRIGGER.get(state_byte & 0x7F)
         if trigger is None or _TRIGGER_DEST[trigger] == self.state:
             return False
+        if trigger not in self.machine.get_triggers(self.state):
+            return False  # while resetting, a heartbeat sent before the reset is stale: only the boot-up counts
         self.trigger(trigger)
         return True
 
