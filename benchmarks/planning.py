@@ -29,7 +29,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from missionbot.campaign.execute import execute, prepare  # noqa: E402
+from missionbot.campaign.execute import execute, job_for  # noqa: E402
 from missionbot.campaign.spec import LATCHING, RandomPlots, load_campaign, random_plots_yaml, tasks  # noqa: E402
 from missionbot.config import load_robot  # noqa: E402
 from missionbot.messages import Pose  # noqa: E402
@@ -43,10 +43,10 @@ def _one(args):
     spec_path, index = args
     spec = load_campaign(spec_path)
     task = tasks(spec)[index]
-    files, drawn, _ = prepare(spec, task)
-    kinds = [f["kind"] for f in yaml.safe_load(files.scenario).get("faults", [])]
+    job = job_for(spec, task)
+    kinds = [f["kind"] for f in yaml.safe_load(job.files.scenario).get("faults", [])]
     started = time.monotonic()
-    result = execute(spec, task)
+    result = execute(job)
     result["fault_kinds"], result["wall_s"] = kinds, time.monotonic() - started
     return result
 

@@ -311,9 +311,13 @@ class LocalisationConfig:
     inconsistent_hold_s: float = 60.0
     then: Literal["accept_gps", "abort", "wait"] = "accept_gps"
     call_operator_after_s: float = 120.0
+    # the 95 % radius leaves no leg room inside the margins: the robot waits this long for a better
+    # fix, then skips the plot (or aborts, or calls the operator and goes on waiting)
+    better_fix_wait_s: float = 60.0
+    without_better_fix: Literal["skip", "abort", "wait"] = "skip"
 
     def validate(self):
-        for key in ("inconsistent_hold_s", "call_operator_after_s"):
+        for key in ("inconsistent_hold_s", "call_operator_after_s", "better_fix_wait_s"):
             if getattr(self, key) <= 0:
                 return key, "must be positive"
         return None

@@ -4,7 +4,7 @@ import math
 from pathlib import Path
 from types import SimpleNamespace
 
-from missionbot.behaviors.base import Goal
+from missionbot.behaviors.base import Goal, Status
 from missionbot.config import load_robot
 from missionbot.fsm.navigation import MAX_REPLANS, SLOW_SPEED_MPS, Navigation
 from missionbot.messages import DriveCommand, Pose
@@ -21,10 +21,18 @@ def navigation(tmp_path):
                     "raise_chamber]}\n")
     robot, mission = load_robot(), load_mission(path)
     planner = MissionPlanner(mission, robot)
-    runner = SimpleNamespace(mission=mission, index=0, waypoint=mission.waypoints[0],
+    runner = SimpleNamespace(mission=mission, index=0, waypoint=mission.waypoints[0], robot=robot, position_sigma=None,
                              limits=SimpleNamespace(max_speed=robot.limits.max_speed_mps),
                              parking_tolerance_m=lambda: mission.waypoints[0].tolerance_m)
     return Navigation(runner, planner), planner, mission
+
+
+def begun(nav, pose):
+    """The leg search run to its end (lockstep: answered at once), then the approach."""
+    search = nav.begin(0.0)
+    search.start(0.0, pose)
+    assert search.tick(0.0, pose).status is Status.SUCCESS
+    return nav.approach()
 
 
 def test_the_speed_limit_drops_near_the_edge_keeping_the_curvature(tmp_path):
@@ -38,7 +46,7 @@ def test_the_speed_limit_drops_near_the_edge_keeping_the_curvature(tmp_path):
 
 def test_an_estimate_eating_the_margin_replans_a_bounded_number_of_times(tmp_path):
     nav, _, _ = navigation(tmp_path)
-    assert nav.begin(0.0, Pose(0.0, 0.0, 0.0)) is not None
+    assert begun(nav, Pose(0.0, 0.0, 0.0)) is not None
     assert not nav.drifting(1.0, Pose(5.0, 0.0, 0.0))
     edge = Pose(11.0, 0.0, 0.0)  # the front 0.1 m from the boundary: half the 0.3 m margin is gone
     assert nav.drifting(2.0, edge)
@@ -55,5 +63,5 @@ def test_a_park_staging_is_capped_to_what_fits_and_refused_when_nothing_does(tmp
     assert planner.legs.staging_distance(Pose(8.0, 1.0, 0.0), goal, 4.0, {"e"}) is None
     reverse = Goal(goal.pose, 0.05, math.radians(2), 1.0, reverse=True)
     assert planner.legs.staging_distance(Pose(6.0, 1.0, math.pi), reverse, 2.0, {"e"}) == 2.0
-    park = nav.begin(0.0, Pose(0.0, 0.0, 0.0)) and nav.park()
+    park = begun(nav, Pose(0.0, 0.0, 0.0)) and nav.park()
     assert park is not None and park.staging_planner is not None

@@ -223,10 +223,8 @@ class Executive:
                 hold.needs_operator = True
                 self._event(now, "hold_deadline", f"{hold.reason}: {now - hold.start_t:.0f} s, the operator "
                             "is called" + (" (Y accepts the GPS)" if hold.kind is HoldKind.INCONSISTENT else ""))
-        if hold.needs_operator and (self._rumbled_at is None or now - self._rumbled_at >= RUMBLE_EVERY_S):
-            self._rumbled_at = now
-            if self.pad is not None:
-                self.pad.rumble(1.0, 1.0)
+        if hold.needs_operator:
+            self._call_operator(now)
 
     def _hold(self, now: float, reason: str) -> tuple[DriveCommand, bool]:
         """Pause the mission until ``reason`` is gone (it resumes by itself, or by the operator)."""
@@ -278,4 +276,29 @@ class Executive:
             return self._hold(now, "localisation unhealthy")
         if runner.state == m.MEASURE and not inputs.gas_ok and runner.pending_flux is None:  # chamber up; back when heard
             return self._hold(now, GAS_SILENT)
-        return runner.tick(now, inputs.pose), True
+        command = runner.tick(now, inputs.pose)
+        self._runner_hold(now)
+        return command, True
+
+    def _runner_hold(self, now: float) -> None:
+        """The navigation's hold (no leg room for the localisation's doubt; the robot stands still
+        in Navigate) is shown and recorded as the executive's own while it is open."""
+        hold = self.runner.nav.hold
+        if hold is not None and hold.open and self.hold is None:
+            self.hold = hold
+            self.holds.append(hold)
+            self._event(now, "hold", f"{hold.reason} (deadline in {hold.remaining_s(now):.0f} s, then "
+                        f"{hold.at_deadline.value})")
+        elif self.hold is not None and self.hold.kind is HoldKind.DOUBT and not self.hold.open:
+            self._event(now, "hold_end", f"{self.hold.reason}: {self.hold.resolution.value} after "
+                        f"{self.hold.held_s(now):.1f} s")
+            self.hold = None
+            self._rumbled_at = None
+        if self.hold is not None and self.hold.needs_operator:
+            self._call_operator(now)
+
+    def _call_operator(self, now: float) -> None:
+        if self._rumbled_at is None or now - self._rumbled_at >= RUMBLE_EVERY_S:
+            self._rumbled_at = now
+            if self.pad is not None:
+                self.pad.rumble(1.0, 1.0)

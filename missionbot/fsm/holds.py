@@ -7,6 +7,9 @@ What the deadline does depends on the hold's kind:
   ``localisation.then`` — ``accept_gps`` (the GPS solution is taken, the plots measured since the
   step are flagged ``gps_shift_accepted``), ``abort`` (the mission ends), or ``wait`` (the operator
   is called: the pad rumbles, Y accepts the GPS);
+- localisation doubt (the 95 % radius leaves no leg room inside the margins; the robot stands
+  still in Navigate): ``localisation.without_better_fix`` — ``skip`` (the plot), ``abort`` or
+  ``wait`` (call the operator); it ends by itself when a leg fits the radius of then;
 - anything else (localisation unhealthy, the gas analyzer silent): the operator is called and the
   hold goes on; it still ends by itself when its cause is gone."""
 from __future__ import annotations
@@ -22,12 +25,14 @@ class HoldKind(str, enum.Enum):
     INCONSISTENT = "localisation_inconsistent"
     UNHEALTHY = "localisation_unhealthy"
     GAS_SILENT = "gas_silent"
+    DOUBT = "localisation_doubt"  # the 95 % radius leaves no leg room (fsm/leg_search.py)
 
 
 class AtDeadline(str, enum.Enum):
     ACCEPT_GPS = "accept_gps"
     ABORT = "abort"
     WAIT = "wait"  # call the operator and go on waiting
+    SKIP = "skip"  # the plot is skipped, the mission goes on
 
 
 class Resolution(str, enum.Enum):
@@ -36,6 +41,8 @@ class Resolution(str, enum.Enum):
     GPS_ACCEPTED_BY_OPERATOR = "gps_accepted_by_operator"
     ABORTED = "aborted"
     OPERATOR = "operator"  # the operator took over (a pause, an override, a fault) before it ended
+    SKIPPED = "skipped"  # no room for the doubt by the deadline: the plot was skipped
+    FAILED = "failed"  # no leg at all any more: the approach's failure rule decided
 
 
 @dataclass

@@ -22,6 +22,8 @@ from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
 from .measurement_close import close_measurement
+from .holds import AtDeadline
+from .leg_search import Found, LegSearch
 from .navigation import Navigation, axle_goal, chamber_at
 from .plot_integrity import PlotIntegrity
 from .results import WaypointResult, earlier_results
@@ -207,12 +209,14 @@ class MissionRunner:
         else:
             self._fire("pause", m.PAUSED, reason)
         self.behaviour = None
+        self.nav.stop_search(now)
         if self.chamber.state != "up":
             self._move_chamber(now, down=False)  # before anything may move
 
     def abort(self, now: float, reason: str) -> None:
         self.now = now
         if not self.finished:
+            self.nav.stop_search(now)
             self._fire("abort", m.ABORTED, reason)
 
     # -- the tick ------------------------------------------------------------------------------
@@ -258,6 +262,13 @@ class MissionRunner:
                 if not self.in_motion_phase or self.behaviour is None:
                     return DriveCommand.stop()
             out = self.behaviour.tick(now, pose)
+            if isinstance(self.behaviour, LegSearch) and out.status is not Status.RUNNING:
+                if out.status is Status.FAILURE:
+                    self._search_failed(now, pose, self.behaviour)
+                    return DriveCommand.stop()
+                self.behaviour = self.nav.approach()
+                self.behaviour.start(now, pose)
+                out = self.behaviour.tick(now, pose)
             out.command = self.nav.slow_near_edge(pose, out.command)
             if out.status is Status.SUCCESS:
                 self._motion_done(now, pose)
@@ -319,13 +330,8 @@ class MissionRunner:
         return max(self.waypoint.tolerance_m, resolution)
 
     def _begin_navigate(self, now: float, pose: Pose | None) -> None:
-        if self.nav.planner is not None and pose is not None:
-            behaviour = self.nav.begin(now, pose)
-            if behaviour is None:  # no leg fits from here: never driven, the failure rule decides
-                self.behaviour = None
-                self._motion_failed(now, pose, planned=False)
-                return
-            self.behaviour = behaviour
+        if self.nav.planner is not None:  # the leg is searched for first (standing still)
+            self.behaviour = self.nav.begin(now)
         else:
             self.behaviour = GracefulApproach(self._goal(), self.limits, approach_config(self.robot))
         if pose is not None:
@@ -365,6 +371,18 @@ class MissionRunner:
             self._fire("skip", m.NEXT, f"{wp.id} skipped after {self.attempt + 1} attempts")
         else:
             self._fire("abort", m.ABORTED, f"{wp.id} not reached after {self.attempt + 1} attempts")
+
+    def _search_failed(self, now: float, pose: Pose, search: LegSearch) -> None:
+        """No leg at all: the approach's failure rule. No room for the doubt by the hold's deadline:
+        the plot is skipped (never driven on a radius that would put the true footprint out)."""
+        wp = self.waypoint
+        if search.failure is Found.NO_LEG:
+            self._motion_failed(now, pose, planned=False)
+        elif search.at_deadline is AtDeadline.ABORT:
+            self._fire("abort", m.ABORTED, search.reason)
+        else:
+            self.results[self.index].skipped = search.reason
+            self._fire("skip", m.NEXT, f"{wp.id} skipped: {search.reason}")
 
     def _start_task(self, now: float, pose: Pose | None, cause: str) -> None:
         tasks = self.waypoint.tasks

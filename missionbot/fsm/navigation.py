@@ -8,6 +8,7 @@ import logging
 import math
 
 from ..messages import DriveCommand, Pose
+from .leg_search import DoubtPlanners, InlineLegs, LegSearch, doubt_of
 from .plot_integrity import body_point
 
 logger = logging.getLogger(__name__)
@@ -16,8 +17,7 @@ SLOW_ZONE_M = 1.0  # closer than this to the boundary (footprint): the speed lim
 SLOW_SPEED_MPS = 0.3  # ... to this at the margin, rising linearly to the full limit at SLOW_ZONE_M
 MAX_REPLANS = 5  # per waypoint: after these the drift is the approach's own failure rule's
 REPLAN_GAP_S = 2.0
-R95_PER_SIGMA = 2.45  # the 2-D 95 % radius of a circular Gaussian, in σ
-MAX_DOUBT_M = 2.0  # the margin grows by at most this
+DOUBT_REPLAN_M = 0.3  # the 95 % radius grew this much over the leg's: a new leg, planned with it
 
 
 def chamber_at(robot, pose: Pose) -> tuple[float, float]:
@@ -35,19 +35,29 @@ class Navigation:
     def __init__(self, runner, planner=None):
         self.runner, self.planner = runner, planner
         self.leg = None
+        self.leg_doubt = 0.0  # the doubt (95 % radius) the leg driven now was planned with
         self.replans = 0
         self._replan_t = -math.inf
         self._waypoint_id = None
-        self._doubt: dict = {}
+        self._target = None
+        self.doubt = DoubtPlanners(planner.mission, planner.robot, planner.legs) if planner is not None else None
+        self.legs = InlineLegs(self.doubt) if planner is not None else None  # run.py: a worker process in real time
         self._active = planner.legs if planner is not None else None
+        self.search: LegSearch | None = None
+        self._edge_memo = None
         self.driven_legs: list = []  # (waypoint id, the planned poses) of each leg begun, for the recording
+
+    @property
+    def hold(self):
+        """The search's hold while the doubt leaves no leg room (the executive shows it)."""
+        return self.search.hold if self.search is not None else None
 
     def _exclude(self) -> set:
         r = self.runner
         return {r.mission.waypoints[r.index - 1].id} if r.index > 0 else set()
 
-    def begin(self, now: float, pose: Pose):
-        """The approach behaviour of a leg planned from ``pose``, or None when no leg fits."""
+    def begin(self, now: float) -> LegSearch:
+        """The search for a leg to the waypoint (it stands still until the leg is found)."""
         from ..planning.plan import target_of
 
         r = self.runner
@@ -57,39 +67,23 @@ class Navigation:
         # the tolerance the runner parks to (widened to what a poor sky's estimate can resolve)
         self._target = dataclasses.replace(target_of(wp), tolerance_m=r.parking_tolerance_m())
         self.leg = None
-        legs = self._legs_with_doubt()
-        if legs is not None:  # the margin on top of the localisation's 95 % radius, where a leg fits so
-            self.leg = legs.plan(pose, self._target, exclude=self._exclude())
-            self._active = legs if self.leg is not None else self.planner.legs
-        if self.leg is None:
-            self._active = self.planner.legs
-            self.leg = self.planner.legs.plan(pose, self._target, exclude=self._exclude(), quick=True)
-        if self.leg is None:
-            logger.warning("no leg to %s fits from (%.2f, %.2f)", wp.id, pose.x, pose.y)
-            return None
+        self.stop_search(now)
+        self.search = LegSearch(self._target, frozenset(self._exclude()) | {wp.id}, self.legs,
+                                lambda: getattr(r, "position_sigma", None), r.robot.localisation)
+        return self.search
+
+    def stop_search(self, now: float) -> None:
+        if self.search is not None:
+            self.search.stop(now)
+
+    def approach(self):
+        """The found leg's approach behaviour (after the search's SUCCESS)."""
+        answer = self.search.answer
+        self.leg, self.leg_doubt = answer.leg, answer.doubt_m
+        self._active = self.doubt.at(answer.doubt_m)
         if self.leg.rollout is not None:
-            self.driven_legs.append((wp.id, self.leg.rollout.poses[:, :2].copy()))
+            self.driven_legs.append((self._target.id, self.leg.rollout.poses[:, :2].copy()))
         return self._active.approach_behaviour(self.leg, self._target)
-
-    def _legs_with_doubt(self):
-        """A leg planner whose margin grows by the estimate's 95 % radius (2.45 σ), or None when the
-        doubt is small or there is no boundary."""
-        sigma = getattr(self.runner, "position_sigma", None)
-        if sigma is None or not self.planner.field.bounded:
-            return None
-        extra = min(MAX_DOUBT_M, R95_PER_SIGMA * sigma)
-        if extra < 0.05:
-            return None
-        key = round(extra, 1)
-        if key not in self._doubt:
-            from ..planning.field import Field
-            from ..planning.legs import LegPlanner
-
-            f, legs = self.planner.field, self.planner.legs
-            wider = Field(list(f.boundary.exterior.coords), [list(k.exterior.coords) for k in f.keep_outs], f.plots,
-                          f.clearance, f.margin + key)
-            self._doubt[key] = LegPlanner(wider, legs.footprint, legs.limits, legs.approach_cfg, legs.park_cfg)
-        return self._doubt[key]
 
     def park(self):
         if self.planner is None or self.leg is None:
@@ -97,8 +91,15 @@ class Navigation:
         return self._active.park_behaviour(self.leg, self._target, frozenset(self._exclude()) | {self._target.id})
 
     def _edge(self, pose: Pose) -> float:
-        fp = self.planner.footprint
-        return self.planner.field.edge_clearance(fp.polygon(pose))
+        """The footprint's distance to the boundary; far inside, a lower bound (the axle point's
+        distance less the footprint's circumradius) that is already beyond every threshold here."""
+        f, fp = self.planner.field, self.planner.footprint
+        if self._edge_memo is not None and self._edge_memo[0] == pose:
+            return self._edge_memo[1]
+        far = f.axle_clearance(pose.x, pose.y) - fp.circumradius
+        edge = far if far >= SLOW_ZONE_M else f.edge_clearance(fp.polygon(pose))
+        self._edge_memo = (pose, edge)
+        return edge
 
     def slow_near_edge(self, pose: Pose, command: DriveCommand) -> DriveCommand:
         """The same curvature, slower, close to the boundary."""
@@ -116,14 +117,21 @@ class Navigation:
         return DriveCommand(command.v * scale, command.omega * scale)
 
     def drifting(self, now: float, pose: Pose) -> bool:
-        """The estimated footprint has eaten half the margin: replan (a bounded number of times)."""
-        if self.planner is None or not self.planner.field.bounded or self.leg is None:
+        """Replan from here (a bounded number of times): the estimated footprint has eaten half the
+        margin, or the 95 % radius grew well past the one the leg was planned with."""
+        if self.planner is None or self.leg is None or now - self._replan_t < REPLAN_GAP_S:
             return False
-        if self.replans >= MAX_REPLANS or now - self._replan_t < REPLAN_GAP_S:
+        doubt = doubt_of(getattr(self.runner, "position_sigma", None))
+        if doubt > self.leg_doubt + DOUBT_REPLAN_M:  # each such replan raises leg_doubt: bounded
+            self._replan_t = now
+            logger.info("95 %% radius %.1f m, the leg was planned for %.1f m: replanning", doubt, self.leg_doubt)
+            return True
+        if not self.planner.field.bounded or self.replans >= MAX_REPLANS:
             return False
-        if self._edge(pose) >= 0.5 * self.planner.field.margin:
+        edge = self._edge(pose)
+        if edge >= 0.5 * self._active.field.margin:
             return False
         self.replans += 1
         self._replan_t = now
-        logger.info("estimate %.2f m from the boundary: replanning (%d)", self._edge(pose), self.replans)
+        logger.info("estimate %.2f m from the boundary: replanning (%d)", edge, self.replans)
         return True

@@ -27,6 +27,7 @@ class WaypointResult:
     radius95_m: float | None = None  # the 2-D 95 % radius when parked (at the point parking is measured)
     inside_radius95: float | None = None  # simulation: share of parked samples whose true error lay inside it
     flags: list = field(default_factory=list)
+    skipped: str | None = None  # why the plot was skipped (no leg room for the localisation's doubt)
     flux: dict | None = None  # value, se, method, n, units, true (simulation), flags, curve
 
     def as_json(self) -> dict:

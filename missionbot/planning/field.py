@@ -94,6 +94,14 @@ class Field:
         out["plots_m"] = min((float(shapely.distance(Point(p.x, p.y), polygons).min()) for p in near), default=None)
         return out
 
+    def axle_clearance(self, x: float, y: float) -> float:
+        """Distance of a point to the boundary (inf without one); 0 when outside it."""
+        if not self.bounded:
+            return math.inf
+        if not shapely.contains_xy(self.boundary, x, y):
+            return 0.0
+        return float(shapely.distance(self.boundary.exterior, Point(x, y)))
+
     def edge_clearance(self, polygon) -> float:
         """Distance of one footprint to the boundary (inf without one); 0 when over it."""
         if not self.bounded:
