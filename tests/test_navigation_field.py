@@ -22,6 +22,7 @@ def navigation(tmp_path):
     robot, mission = load_robot(), load_mission(path)
     planner = MissionPlanner(mission, robot)
     runner = SimpleNamespace(mission=mission, index=0, waypoint=mission.waypoints[0], robot=robot, position_sigma=None,
+                             last_parked_id=lambda: None,
                              limits=SimpleNamespace(max_speed=robot.limits.max_speed_mps),
                              parking_tolerance_m=lambda: mission.waypoints[0].tolerance_m)
     return Navigation(runner, planner), planner, mission

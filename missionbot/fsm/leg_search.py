@@ -79,6 +79,7 @@ class DoubtPlanners:
 
             f, legs = self.bare.field, self.bare
             wider = Field(self.mission.boundary, self.mission.keep_outs, f.plots, f.clearance + key, f.margin + key)
+            wider.bare = f
             if len(self._at) > 24:
                 self._at = {0.0: self.bare}
             self._at[key] = LegPlanner(wider, legs.footprint, legs.limits, legs.approach_cfg, legs.park_cfg)
@@ -156,7 +157,8 @@ class LegSearch:
         self.doubt_m = 0.0
 
     def start(self, now: float, pose: Pose) -> None:
-        self._ask(now, pose)
+        """The first ask is the first tick's: the executive hands the runner the estimate's σ then."""
+        self.asked_t = -math.inf
 
     def _ask(self, now: float, pose: Pose) -> None:
         self.future = self.legs.submit(LegRequest(pose, self.target, self.exclude, doubt_of(self.sigma_of())))
@@ -170,6 +172,8 @@ class LegSearch:
             self.hold.resolve(now, resolution)
 
     def tick(self, now: float, pose: Pose) -> Output:
+        if self.future is None and now - self.asked_t >= RETRY_S:
+            self._ask(now, pose)
         if self.future is not None:
             if not self.future.done():
                 if now - self.asked_t > PLANNING_DEADLINE_S:
@@ -200,8 +204,6 @@ class LegSearch:
                 logger.warning("%s: the operator is called", self.hold.reason)
             else:
                 return self._fail(now, Found.NO_ROOM)
-        if self.future is None and now - self.asked_t >= RETRY_S:
-            self._ask(now, pose)
         return Output(Status.RUNNING, DriveCommand.stop(), "waiting for a better fix")
 
     def _no_room(self, now: float, doubt_m: float) -> None:

@@ -372,6 +372,15 @@ class MissionRunner:
         else:
             self._fire("abort", m.ABORTED, f"{wp.id} not reached after {self.attempt + 1} attempts")
 
+    def last_parked_id(self) -> str | None:
+        """The plot the robot last parked on before the current one (a skipped plot is never
+        parked on: the robot leaves from the one before it)."""
+        wps = self.mission.waypoints
+        for j in range(min(self.index, len(wps)) - 1, -1, -1):
+            if self.results[j].arrived:
+                return wps[j].id
+        return None
+
     def _search_failed(self, now: float, pose: Pose, search: LegSearch) -> None:
         """No leg at all: the approach's failure rule. No room for the doubt by the hold's deadline:
         the plot is skipped (never driven on a radius that would put the true footprint out)."""

@@ -53,8 +53,9 @@ class Navigation:
         return self.search.hold if self.search is not None else None
 
     def _exclude(self) -> set:
-        r = self.runner
-        return {r.mission.waypoints[r.index - 1].id} if r.index > 0 else set()
+        """The plot the robot leaves from: its disc is open to this leg."""
+        last = self.runner.last_parked_id()
+        return {last} if last is not None else set()
 
     def begin(self, now: float) -> LegSearch:
         """The search for a leg to the waypoint (it stands still until the leg is found)."""

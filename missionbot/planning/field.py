@@ -44,6 +44,8 @@ class Field:
         shapely.prepare(self.hard)
         self._discs = {p.id: _disc(p.x, p.y, clearance_m) for p in self.plots if clearance_m > 0}
         self._regions: dict = {}
+        self._obstacles: dict = {}
+        self.bare: Field | None = None  # a field grown by the estimate's doubt: the one it was grown from
         self.same = {p.id: frozenset(q.id for q in self.plots if math.hypot(p.x - q.x, p.y - q.y) < SAME_PLOT_M)
                      for p in self.plots}  # one plot visited again under other ids
 
@@ -77,6 +79,19 @@ class Field:
                 self._regions = {frozenset(): self._regions[frozenset()]} if frozenset() in self._regions else {}
             self._regions[key] = region
         return self._regions[key]
+
+    def obstacles(self, exclude=frozenset()):
+        """Everything the footprint keeps off on a leg between ``exclude``: the boundary's line,
+        the keep-outs and the other plots' discs."""
+        key = self.opened(exclude)
+        if key not in self._obstacles:
+            parts = [self.boundary.exterior] if self.bounded else []
+            merged = shapely.union_all(parts + self.keep_outs + self.discs(key))
+            shapely.prepare(merged)
+            if len(self._obstacles) > 32:
+                self._obstacles.clear()
+            self._obstacles[key] = merged
+        return self._obstacles[key]
 
     def discs(self, exclude=frozenset()):
         exclude = self.opened(exclude)

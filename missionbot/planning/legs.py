@@ -20,6 +20,7 @@ logger = logging.getLogger(__name__)
 
 STAGING_CHOICES_M = (2.0, 1.5, 1.0, 0.7, 0.5, 0.35)  # staging distances tried, capped to the configured one ×2
 SWEEP_PAD_M = 0.04  # the footprint moves up to this between two checked control steps
+GRACE_CLOSER_M = 0.05  # leaving grown margins, the footprint may come this much closer to anything (control wander)
 GRAPH_SLACK_M = SWEEP_PAD_M + 0.06  # graph vertices this much further in: the pad, and the line's small wander
 
 
@@ -91,7 +92,16 @@ class LegPlanner:
         first = int(np.argmax(inside)) if inside.any() else len(inside)
         if first == len(inside) or not np.all(inside[first:]):
             return False
-        return bool(np.all(shapely.covers(self.field.hard, self.footprint.polygons(poses[:first]))))
+        prefix = self.footprint.polygons(poses[:first])
+        if not np.all(shapely.covers(self.field.hard, prefix)):
+            return False
+        bare = self.field.bare
+        if bare is None:
+            return True
+        # margins grown by the estimate's doubt: where the robot may truly stand is uncertain, so on
+        # its way out it never comes closer to anything (boundary, keep-out, other plot) than it starts
+        clear = shapely.distance(bare.obstacles(exclude), prefix)
+        return bool(np.all(clear >= clear[0] - GRACE_CLOSER_M))
 
     def graph(self, exclude, radius: float) -> VisibilityGraph:
         """One graph per radius, in the space with every plot's disc closed (its edges hold on every leg)."""

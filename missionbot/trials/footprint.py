@@ -65,8 +65,9 @@ class FootprintChecker:
         allowed = set()
         if runner.index < len(wps):
             allowed.add(wps[runner.index].id)
-        if 0 < runner.index <= len(wps):
-            allowed.add(wps[runner.index - 1].id)
+        last = runner.last_parked_id()  # the robot leaves from there (a skipped plot was never reached)
+        if last is not None:
+            allowed.add(last)
         self.check(now, true_pose.x, true_pose.y, true_pose.yaw, frozenset(allowed))
 
     def violations(self) -> list[str]:
