@@ -77,13 +77,17 @@ def campaign_sample(runs: int, workers: int) -> None:
         if r["outcome"] != "completed" or r["violations"]:
             print(f"  run {r['run']} ({r['scenario'].get('gps_model')}, faults {r['fault_kinds']}): "
                   f"{r['outcome']}; {'; '.join(v[:140] for v in r['violations'][:3])}")
-    print("parking error at the chamber (true, parked waypoints), per GPS grade:")
-    print("| grade | n | p50 cm | p95 cm | p99 cm |")
-    print("|---|---|---|---|---|")
+    print("parking error at the chamber (true, parked waypoints), and the plots, per GPS grade")
+    print("(skipped: no leg room inside the margins grown by the estimate's 95 % radius by the hold's deadline):")
+    print("| grade | runs | plots | measured | skipped for the doubt | parked n | p50 cm | p95 cm | p99 cm |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for grade in ("rtk_fixed", "rtk_float", "dgps", "standalone"):
-        errors = [w["park_error_true_m"] * 100 for r in results if r["scenario"].get("gps_model") == grade
-                  for w in r.get("waypoints", []) if w.get("park_error_true_m") is not None]
-        print(f"| {grade} | {len(errors)} | {pct(errors, 50):.1f} | {pct(errors, 95):.1f} | {pct(errors, 99):.1f} |")
+        mine = [r for r in results if r["scenario"].get("gps_model") == grade]
+        wps = [w for r in mine for w in r.get("waypoints", [])]
+        errors = [w["park_error_true_m"] * 100 for w in wps if w.get("park_error_true_m") is not None]
+        print(f"| {grade} | {len(mine)} | {len(wps)} | {sum(bool(w.get('measured')) for w in wps)} | "
+              f"{sum(bool(w.get('skipped')) for w in wps)} | {len(errors)} | {pct(errors, 50):.1f} | "
+              f"{pct(errors, 95):.1f} | {pct(errors, 99):.1f} |")
     print(f"wall per run: median {statistics.median(r['wall_s'] for r in results):.1f} s")
 
 

@@ -111,6 +111,10 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         # (a thread would hold the GIL against the tick), started now, before anything moves
         runner.flux_pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
         runner.flux_pool.submit(int)
+    if isinstance(session.clock, WallClock):  # a leg's planning too: off the tick, the worker started now
+        from .fsm.leg_search import ProcessLegs
+
+        runner.nav.legs = ProcessLegs(mission, robot)
     runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:
@@ -231,6 +235,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
         finally:
             if runner.flux_pool is not None:
                 runner.flux_pool.shutdown(wait=False, cancel_futures=True)
+            if runner.nav.legs is not None:
+                runner.nav.legs.close()
             try:
                 journal.end_run(run_id, outcome)
                 journal.close()

@@ -1,0 +1,111 @@
+"""The leg search (fsm/leg_search.py): a leg must fit the margins grown by the estimate's 95 %
+radius; while only the bare margins fit, the robot stands still under a typed hold with a
+deadline and asks again; at the deadline the plot is skipped (or the operator called); in real
+time the planning runs in a worker process and never holds up the tick."""
+import dataclasses
+import math
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from missionbot.behaviors.base import Status
+from missionbot.config import load_robot
+from missionbot.fsm.holds import HoldKind, Resolution
+from missionbot.fsm.leg_search import RETRY_S, DoubtPlanners, Found, LegRequest, LegSearch, ProcessLegs, doubt_of
+from missionbot.fsm.navigation import Navigation
+from missionbot.messages import Pose
+from missionbot.mission import load_mission
+from missionbot.planning.plan import MissionPlanner, target_of
+
+ROOT = Path(__file__).resolve().parent.parent
+EDGE_FIELD = ("name: edge\nboundary: [{x: -3, y: -6}, {x: 12, y: -6}, {x: 12, y: 6}, {x: -3, y: 6}]\n"
+              "waypoints:\n  - {id: e, x: 10.7, y: 0.0, heading_deg: 270, tasks: [lower_chamber, measure, "
+              "raise_chamber]}\n")  # 1.3 m from the east edge: room for the bare margin, not for a metre of doubt
+
+
+def navigation(tmp_path, **localisation):
+    path = tmp_path / "edge.yaml"
+    path.write_text(EDGE_FIELD)
+    robot, mission = load_robot(), load_mission(path)
+    robot = dataclasses.replace(robot, localisation=dataclasses.replace(robot.localisation, **localisation))
+    runner = SimpleNamespace(mission=mission, index=0, waypoint=mission.waypoints[0], robot=robot, position_sigma=1.0,
+                             last_parked_id=lambda: None, parking_tolerance_m=lambda: mission.waypoints[0].tolerance_m)
+    return Navigation(runner, MissionPlanner(mission, robot)), runner
+
+
+def test_the_doubt_is_the_95_percent_radius_rounded_up_to_the_planners_step():
+    assert doubt_of(None) == 0.0 and doubt_of(math.inf) == 0.0
+    assert doubt_of(0.01) == 0.0  # 2.4 cm: the bare margins
+    assert doubt_of(0.1) == pytest.approx(0.3)  # 0.245 m, rounded up
+    assert doubt_of(1.0) == pytest.approx(2.5)
+
+
+def test_no_room_for_the_doubt_holds_still_under_a_typed_hold_and_goes_once_the_fix_is_better(tmp_path):
+    nav, runner = navigation(tmp_path)
+    pose = Pose(0.0, 0.0, 0.0)
+    search = nav.begin(0.0)
+    search.start(0.0, pose)
+    out = search.tick(0.0, pose)
+    assert out.status is Status.RUNNING and out.command.v == 0.0 and out.command.omega == 0.0
+    hold = nav.hold
+    assert hold is not None and hold.kind is HoldKind.DOUBT and hold.open
+    assert hold.deadline_t == pytest.approx(60.0) and "2.5 m" in hold.reason
+    runner.position_sigma = 0.02  # an RTK fix comes back
+    assert search.tick(1.0, pose).status is Status.RUNNING  # asked again only every RETRY_S
+    assert search.tick(RETRY_S, pose).status is Status.SUCCESS
+    assert hold.resolution is Resolution.CLEARED and not hold.open
+    assert nav.approach() is not None and nav.leg_doubt == 0.0
+
+
+def test_at_the_deadline_the_plot_is_skipped_and_with_wait_the_operator_is_called(tmp_path):
+    nav, _ = navigation(tmp_path, better_fix_wait_s=10.0)
+    pose = Pose(0.0, 0.0, 0.0)
+    search = nav.begin(0.0)
+    search.start(0.0, pose)
+    statuses = [search.tick(t * 0.5, pose).status for t in range(0, 22)]
+    assert statuses[:20] == [Status.RUNNING] * 20 and statuses[20] is Status.FAILURE  # at t = 10 s
+    assert search.failure is Found.NO_ROOM and nav.hold.resolution is Resolution.SKIPPED
+    assert "95 % radius (2.5 m)" in search.reason
+
+    nav, _ = navigation(tmp_path, better_fix_wait_s=10.0, without_better_fix="wait")
+    search = nav.begin(0.0)
+    search.start(0.0, pose)
+    assert all(search.tick(t * 0.5, pose).status is Status.RUNNING for t in range(0, 60))
+    assert nav.hold.needs_operator and nav.hold.open
+
+
+def test_a_leg_that_fits_no_margin_at_all_fails_at_once_for_the_approachs_failure_rule(tmp_path):
+    nav, runner = navigation(tmp_path)
+    runner.position_sigma = 0.02
+    outside = Pose(14.0, 0.0, 0.0)  # an estimate beyond the boundary: nothing is driven from there
+    search = nav.begin(0.0)
+    search.start(0.0, outside)
+    assert search.tick(0.0, outside).status is Status.FAILURE
+    assert search.failure is Found.NO_LEG and nav.hold is None
+
+
+def test_in_real_time_the_leg_is_planned_in_a_worker_and_the_tick_goes_on():
+    robot, mission = load_robot(), load_mission(ROOT / "missions" / "field.yaml")
+    target = target_of(next(wp for wp in mission.waypoints if wp.id == "plot-d"))
+    sigma = 0.32  # 0.8 m of doubt: a fresh planner, its graph built for this leg (a path round a keep-out)
+    request = LegRequest(Pose(0.0, 0.0, 0.0), target, frozenset({"plot-d"}), doubt_of(sigma))
+    started = time.monotonic()
+    inline = DoubtPlanners(mission, robot).answer(request)
+    inline_s = time.monotonic() - started
+    legs = ProcessLegs(mission, robot)
+    try:
+        search = LegSearch(target, frozenset({"plot-d"}), legs, lambda: sigma, robot.localisation)
+        search.start(0.0, request.pose)
+        t0, longest, status = time.monotonic(), 0.0, Status.RUNNING
+        while status is Status.RUNNING and time.monotonic() - t0 < 60.0:
+            before = time.monotonic()
+            status = search.tick(before - t0, request.pose).status
+            longest = max(longest, time.monotonic() - before)
+            time.sleep(0.02)
+        assert status is Status.SUCCESS and inline.found is Found.LEG and inline.leg.kind == "path"
+        assert longest < min(0.05, inline_s / 3), f"a tick took {longest * 1000:.0f} ms, inline {inline_s * 1000:.0f} ms"
+        assert search.answer.leg.length_m == pytest.approx(inline.leg.length_m)
+    finally:
+        legs.close()
