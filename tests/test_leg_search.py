@@ -109,3 +109,41 @@ def test_in_real_time_the_leg_is_planned_in_a_worker_and_the_tick_goes_on():
         assert search.answer.leg.length_m == pytest.approx(inline.leg.length_m)
     finally:
         legs.close()
+
+
+ROOMY_AND_EDGE = ("name: doubt\nboundary: [{x: -8, y: -8}, {x: 22, y: -8}, {x: 22, y: 22}, {x: -8, y: 22}]\n"
+                  "defaults: {measure_s: 5}\n"
+                  "waypoints:\n"
+                  "  - {id: edge, x: 20.7, y: 7.0, heading_deg: 0, tasks: [lower_chamber, measure, raise_chamber]}\n"
+                  "  - {id: mid, x: 7.0, y: 7.0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}\n")
+
+
+@pytest.mark.parametrize("grade", ["standalone", "rtk_fixed"])
+def test_a_standalone_gps_skips_the_plot_it_has_no_room_for_and_measures_the_rest(tmp_path, grade):
+    """The edge plot is 1.3 m from the boundary: room for an RTK fix, none for a standalone fix's
+    metres of doubt. Judged on the simulator's true footprint every physics step."""
+    from missionbot.run import RunOptions, run_mission
+    from missionbot.scenario import GpsSpec, Scenario
+    from missionbot.trials.footprint import FootprintChecker
+
+    path = tmp_path / "doubt.yaml"
+    path.write_text(ROOMY_AND_EDGE)
+    robot, mission = load_robot(), load_mission(path)
+    robot = dataclasses.replace(robot, localisation=dataclasses.replace(robot.localisation, better_fix_wait_s=15.0))
+    truth = FootprintChecker.of(mission, robot)
+    summary = run_mission(mission, robot, RunOptions(db=str(tmp_path / "j.db"), record=False, max_sim_s=600,
+                                                     scenario=Scenario(gps=GpsSpec(model=grade)),
+                                                     truth_observer=truth.observe))
+    assert summary["outcome"] == "completed"
+    assert truth.counts == {}, truth.violations()
+    by_id = {w["id"]: w for w in summary["waypoints"]}
+    assert by_id["mid"]["measured"]
+    doubt_holds = [h for h in summary["holds"] if h["kind"] == "localisation_doubt"]
+    if grade == "standalone":
+        assert not by_id["edge"]["measured"] and not by_id["edge"]["arrived"]
+        assert "95 % radius" in by_id["edge"]["skipped"]
+        assert doubt_holds and doubt_holds[-1]["resolution"] == "skipped"
+        assert doubt_holds[-1]["end_s"] - doubt_holds[-1]["start_s"] == pytest.approx(15.0, abs=0.2)
+        assert any(t["to"] == "NextWaypoint" and "edge skipped" in t["cause"] for t in summary["transitions"])
+    else:
+        assert by_id["edge"]["measured"] and by_id["edge"]["skipped"] is None and not doubt_holds
