@@ -48,7 +48,10 @@ def _block(runs, waypoints, title: str) -> list[str]:
     unflagged, flagged = _measured(waypoints, False), _measured(waypoints, True)
     ratio = [t / r if r and t is not None else None for t, r in zip(_col(_measured(waypoints), "park_error_true_m"),
                                                    _col(_measured(waypoints), "radius95_reported_m"))]
-    return [title,
+    plots = len(waypoints)
+    measured = int(waypoints["measured"].astype(bool).sum()) if plots and "measured" in waypoints else 0
+    skipped = int(waypoints["skipped"].notna().sum()) if plots and "skipped" in waypoints else 0
+    return [f"{title} {plots} plots, {measured} measured, {skipped} skipped (no leg room for the doubt)",
             _line("true error, unflagged (cm)", [v * 100 for v in _nums(unflagged, "park_error_true_m")]),
             _line("true error, flagged (cm)", [v * 100 for v in _nums(flagged, "park_error_true_m")]),
             _line("true error / reported r95", ratio),
