@@ -67,3 +67,18 @@ def release() -> None:
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     except OSError:
         pass
+
+
+BACKGROUND_NICENESS = 10
+
+
+def background_worker() -> None:
+    """A worker process's initializer (flux fits, leg planning): below the tick's priority, so its
+    bursts of work never take a core the tick needs (a spawned child would otherwise inherit the
+    run's SCHED_FIFO, or share the cores evenly with it)."""
+    try:
+        if hasattr(os, "sched_setscheduler"):
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        os.nice(BACKGROUND_NICENESS)
+    except OSError as exc:  # not permitted: the worker runs at the run's own priority
+        logger.debug("background worker priority not lowered: %s", exc)

@@ -23,6 +23,7 @@ from .drivers.gamepad import Gamepad
 from .fsm.executive import Executive, ExecutiveInputs
 from .fsm.mission_runner import MissionRunner
 from .mission import Mission
+from .realtime import background_worker
 from .record.journal import Journal
 from .record.viewer import VIEWER_PORT
 from .scenario import Scenario
@@ -109,7 +110,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     if runner.flux_pool is None and gas is not None and isinstance(session.clock, WallClock):
         # a flux's fits take longer than the controllers' watch on our heartbeat: in another process
         # (a thread would hold the GIL against the tick), started now, before anything moves
-        runner.flux_pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        runner.flux_pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                                                  initializer=background_worker)
         runner.flux_pool.submit(int)
     if isinstance(session.clock, WallClock):  # a leg's planning too: off the tick, the worker started now
         from .fsm.leg_search import ProcessLegs

@@ -4,6 +4,7 @@ deadline and asks again; at the deadline the plot is skipped (or the operator ca
 time the planning runs in a worker process and never holds up the tick."""
 import dataclasses
 import math
+import os
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -107,6 +108,7 @@ def test_in_real_time_the_leg_is_planned_in_a_worker_and_the_tick_goes_on():
         assert status is Status.SUCCESS and inline.found is Found.LEG and inline.leg.kind == "path"
         assert longest < min(0.05, inline_s / 3), f"a tick took {longest * 1000:.0f} ms, inline {inline_s * 1000:.0f} ms"
         assert search.answer.leg.length_m == pytest.approx(inline.leg.length_m)
+        assert legs.pool.submit(os.nice, 0).result(timeout=10) >= min(19, os.nice(0) + 10)  # below the tick
     finally:
         legs.close()
 

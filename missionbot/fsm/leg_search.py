@@ -7,9 +7,10 @@ with the bare margins but not with the doubt, driving it would put the true foot
 not be (a standalone GPS's 3 m radius against a 0.5 m plot clearance), so the robot stands still
 under a typed hold (``localisation_doubt``) and asks again every ``RETRY_S`` with the radius of
 then; at the hold's deadline the plot is skipped (or the mission ends, or the operator is called:
-``localisation.without_better_fix``). Planning a leg takes a few hundred milliseconds, longer than
-the controllers' watch on our heartbeat: a real-time run plans in a worker process; lockstep runs
-plan in the tick, deterministically."""
+``localisation.without_better_fix``). Planning a leg takes 20–200 ms on a quiet machine (a fresh
+planner builds its visibility graph), several times that under load: near the controllers' watch on
+our heartbeat, so a real-time run plans in a worker process below the tick's priority; lockstep
+runs plan in the tick, deterministically."""
 from __future__ import annotations
 
 import concurrent.futures
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from ..behaviors.base import Output, Status
 from ..estimation.radius import CIRCULAR_95
 from ..messages import DriveCommand, Pose
+from ..realtime import background_worker
 from .holds import AtDeadline, Hold, HoldKind, Resolution
 
 logger = logging.getLogger(__name__)
@@ -116,6 +118,7 @@ _WORKER_PLANNERS: DoubtPlanners | None = None
 
 def _worker_start(mission, robot) -> None:
     global _WORKER_PLANNERS
+    background_worker()
     _WORKER_PLANNERS = DoubtPlanners(mission, robot)
 
 
