@@ -22,14 +22,14 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 
 
-def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0):
+def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0, mission=ROOT / "missions" / "demo.yaml"):
     robot = load_robot()
     scenario = load_scenario(SCENARIOS / f"{name}.yaml")
     checked = frame_check.observer(robot, then=observer)  # all wheels or none, at the frames received
     opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=scenario,
                       pad_script=load_pad_script(scenario.pad, robot.pad) if scenario.pad else None,
                       observer=checked, max_sim_s=max_sim_s, record=False)
-    summary = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot, opts)
+    summary = run_mission(load_mission(mission), robot, opts)
     assert checked.check.violations == [], checked.check.violations
     return summary
 
@@ -306,11 +306,26 @@ def test_gps_step_stays(tmp_path, monkeypatch):
 
 
 def test_gps_high_hdop(tmp_path):
-    """DGPS at HDOP 4: white noise declares no step (the step test scales with the fix's σ), no
-    hold; the plots are measured, each flagged low_accuracy by a 95 % radius that holds the truth."""
+    """DGPS at HDOP 4 (a 95 % radius of about 4 m): white noise declares no step (the step test
+    scales with the fix's σ). The demo's plots, 5 m apart, leave no leg room for that doubt: each
+    is skipped after its doubt hold, and the run completes with no operator. With the plots far
+    enough apart they are measured, each flagged low_accuracy by a 95 % radius that holds the truth."""
     summary = run_scenario(tmp_path, "gps-high-hdop", max_sim_s=400.0)
-    assert summary["outcome"] == "completed" and not summary["holds"]
+    assert summary["outcome"] == "completed"
+    assert [h["kind"] for h in summary["holds"]] == ["localisation_doubt"] * 2
+    assert all(h["resolution"] == "skipped" and h["end_s"] - h["start_s"] == pytest.approx(60.0, abs=0.2)
+               for h in summary["holds"])
+    assert all(not w["arrived"] and "95 % radius" in w["skipped"] for w in summary["waypoints"])
     assert "gps_inconsistent" not in _kinds(summary)
+
+    roomy = tmp_path / "roomy.yaml"
+    roomy.write_text("name: roomy\ndefaults: {speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, measure_s: 30}\n"
+                     "waypoints:\n  - {id: far-1, x: 6.0, y: 0.0, heading_deg: 90, tasks: [lower_chamber, measure, "
+                     "raise_chamber]}\n  - {id: far-2, x: 6.0, y: 14.0, heading_deg: 0, tasks: [lower_chamber, measure, "
+                     "raise_chamber]}\n")
+    (tmp_path / "roomy").mkdir()
+    summary = run_scenario(tmp_path / "roomy", "gps-high-hdop", max_sim_s=400.0, mission=roomy)
+    assert summary["outcome"] == "completed" and not summary["holds"]
     for w in summary["waypoints"]:
         assert w["measured"] and "low_accuracy" in w["flags"]
         assert w["park_error_true_m"] <= w["radius95_m"] + w["park_error_est_m"]
