@@ -70,6 +70,7 @@ def release() -> None:
 
 
 BACKGROUND_NICENESS = 10
+BACKGROUND_START_S = 60.0  # a worker not up by then: the run goes on with the work in its tick
 
 
 def background_worker() -> None:
@@ -82,3 +83,21 @@ def background_worker() -> None:
         os.nice(BACKGROUND_NICENESS)
     except OSError as exc:  # not permitted: the worker runs at the run's own priority
         logger.debug("background worker priority not lowered: %s", exc)
+
+
+def start_background_worker():
+    """One spawned worker process below the tick's priority, waited for until its imports are done
+    (before the drive is brought up, so that its start takes no core from a heartbeat). None when
+    it cannot start: the work is then done in the tick."""
+    import concurrent.futures
+    import multiprocessing
+
+    pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                                  initializer=background_worker)
+    try:
+        pool.submit(int).result(timeout=BACKGROUND_START_S)
+    except Exception as exc:
+        logger.warning("no background worker (%s): fits and planning run in the tick", exc)
+        pool.shutdown(wait=False, cancel_futures=True)
+        return None
+    return pool

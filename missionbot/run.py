@@ -4,11 +4,9 @@ Wires the session (clock, CAN drive, GPS, IMU, localiser), the pad, the journal 
 executive into the tick loop, and writes the run summary."""
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import json
 import logging
-import multiprocessing
 import os
 import signal
 import threading
@@ -17,17 +15,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .behaviors.goto import motion_limits
-from .clock import WallClock
 from .config import RobotConfig
 from .drivers.gamepad import Gamepad
 from .fsm.executive import Executive, ExecutiveInputs
 from .fsm.mission_runner import MissionRunner
 from .mission import Mission
-from .realtime import background_worker
+from .realtime import start_background_worker
 from .record.journal import Journal
 from .record.viewer import VIEWER_PORT
 from .scenario import Scenario
-from .session import open_session
+from .session import open_session, uses_wall_clock
 from .stuck import StuckWatcher
 
 logger = logging.getLogger(__name__)
@@ -68,6 +65,11 @@ class RunOptions:
     operator_inputs: object = None  # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
 
 
+def _stop_background(pool) -> None:
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
     from .planning.plan import ordered, refuse_unreachable
@@ -77,15 +79,24 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     planner.mission = mission
     plan = planner.plan(scenario.start.pose, list(range(len(mission.waypoints))))
     plan_json = plan.as_json()  # once: the summary is written at every phase change
-    session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
-                           scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
-                           imu_device=opts.imu_device, gas_device=opts.gas_device,
-                           plots=[(wp.id, wp.x, wp.y) for wp in mission.waypoints])
+    # a flux's fits and a leg's planning take longer than the controllers' watch on our heartbeat:
+    # in real time they run in a worker process (a thread would hold the GIL against the tick),
+    # spawned and its imports done before the drive is brought up
+    background = start_background_worker() if uses_wall_clock(robot, opts.can_spec, opts.realtime) else None
+    try:
+        session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
+                               scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
+                               imu_device=opts.imu_device, gas_device=opts.gas_device,
+                               plots=[(wp.id, wp.x, wp.y) for wp in mission.waypoints])
+    except BaseException:
+        _stop_background(background)
+        raise
     journal = Journal(opts.db, durable=session.sim is None)  # a real robot's journal survives power loss
     progress = journal.load_progress(mission.name) if opts.resume else None
     if opts.resume and progress is None:
         journal.close()
         session.close()
+        _stop_background(background)
         raise NothingToResume(f"{mission.source}: nothing to resume for mission {mission.name!r} in {opts.db}")
     if not opts.resume:
         journal.clear_progress(mission.name)
@@ -106,17 +117,11 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive.acknowledge_hook = drive.acknowledge
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
     runner.radius95_of = localiser.ekf.radius95
-    runner.flux_pool = opts.flux_pool
-    if runner.flux_pool is None and gas is not None and isinstance(session.clock, WallClock):
-        # a flux's fits take longer than the controllers' watch on our heartbeat: in another process
-        # (a thread would hold the GIL against the tick), started now, before anything moves
-        runner.flux_pool = concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
-                                                                  initializer=background_worker)
-        runner.flux_pool.submit(int)
-    if isinstance(session.clock, WallClock):  # a leg's planning too: off the tick, the worker started now
+    runner.flux_pool = opts.flux_pool or (background if gas is not None else None)
+    if background is not None:  # a leg's planning too, in the same worker
         from .fsm.leg_search import ProcessLegs
 
-        runner.nav.legs = ProcessLegs(mission, robot)
+        runner.nav.legs = ProcessLegs(mission, robot, background)
     runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:
@@ -124,6 +129,7 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
             recorder = _open_recorder(mission, opts, run_id)
         except ValueError:  # nothing has moved: the run ends before it starts
             session.close()
+            _stop_background(background)
             journal.end_run(run_id, "not started")
             journal.close()
             raise
@@ -235,10 +241,9 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
                 drive.tick(session.clock.now())
             session.close()
         finally:
-            if runner.flux_pool is not None:
+            _stop_background(background)
+            if runner.flux_pool is not None and runner.flux_pool is not background:
                 runner.flux_pool.shutdown(wait=False, cancel_futures=True)
-            if runner.nav.legs is not None:
-                runner.nav.legs.close()
             try:
                 journal.end_run(run_id, outcome)
                 journal.close()

@@ -49,6 +49,11 @@ class Session:
             self.link.shutdown()
 
 
+def uses_wall_clock(robot: RobotConfig, can_spec: str | None, realtime: bool) -> bool:
+    """A real bus, or the simulation in real time: the session's clock is the wall's."""
+    return realtime or not parse_can_spec(can_spec or robot.can.spec).is_sim
+
+
 def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: bool = False, seed: int = 0,
                  can_log: str | Path | None = None, slip: float = 0.0,
                  keep_stats: bool = False, scenario: Scenario | None = None, frame: LocalFrame | None = None,

@@ -118,7 +118,6 @@ _WORKER_PLANNERS: DoubtPlanners | None = None
 
 def _worker_start(mission, robot) -> None:
     global _WORKER_PLANNERS
-    background_worker()
     _WORKER_PLANNERS = DoubtPlanners(mission, robot)
 
 
@@ -127,19 +126,22 @@ def _worker_answer(request: LegRequest) -> LegAnswer:
 
 
 class ProcessLegs:
-    """Real time: a worker process (a thread would hold the GIL against the tick), started before
-    anything moves, with the mission's planners built once."""
+    """Real time: answered in a worker process (a thread would hold the GIL against the tick) below
+    the tick's priority, the mission's planners built there once. ``pool``: the run's worker (one
+    process, so the planners are built before any question reaches it), else one of its own."""
 
-    def __init__(self, mission, robot):
-        self.pool = concurrent.futures.ProcessPoolExecutor(
-            1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start, initargs=(mission, robot))
-        self.pool.submit(int)
+    def __init__(self, mission, robot, pool=None):
+        self.owned = pool is None
+        self.pool = pool or concurrent.futures.ProcessPoolExecutor(
+            1, mp_context=multiprocessing.get_context("spawn"), initializer=background_worker)
+        self.pool.submit(_worker_start, mission, robot)
 
     def submit(self, request: LegRequest) -> concurrent.futures.Future:
         return self.pool.submit(_worker_answer, request)
 
     def close(self) -> None:
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        if self.owned:
+            self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 class LegSearch:
