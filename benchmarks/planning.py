@@ -34,7 +34,7 @@ from missionbot.campaign.spec import LATCHING, RandomPlots, load_campaign, rando
 from missionbot.config import load_robot  # noqa: E402
 from missionbot.messages import Pose  # noqa: E402
 from missionbot.mission import load_mission  # noqa: E402
-from missionbot.planning.plan import MissionPlanner  # noqa: E402
+from missionbot.behaviors.controllers import planner_for  # noqa: E402
 
 logging.basicConfig(level=logging.ERROR)
 
@@ -113,7 +113,7 @@ def order_comparison(missions: int, driven: int) -> None:
             row = {}
             for order in ("as_given", "shortest"):
                 mission = load_mission(_mission(tmp, 8, seed, order))
-                plan = MissionPlanner(mission, robot).plan(Pose(0.0, 0.0, 0.0))
+                plan = planner_for(mission, robot).plan(Pose(0.0, 0.0, 0.0))
                 row[order] = (plan.length_m, plan.time_s, len(plan.problems))
                 if seed < driven:
                     summary = run_mission(mission, robot, RunOptions(db=str(tmp / f"{seed}-{order}.db"), record=False,
@@ -146,7 +146,7 @@ def planning_time() -> None:
             boundary = [{"x": -5, "y": -5}, {"x": side, "y": -5}, {"x": side, "y": side}, {"x": -5, "y": side}]
             mission = load_mission(_mission(Path(tmp), n, 1, "shortest", boundary))
             started = time.monotonic()
-            plan = MissionPlanner(mission, robot).plan(Pose(0.0, 0.0, 0.0))
+            plan = planner_for(mission, robot).plan(Pose(0.0, 0.0, 0.0))
             took = time.monotonic() - started
             print(f"| {len(mission.waypoints)} | {side + 5} m square | {took:.2f} | {len(plan.legs)} | "
                   f"{len(plan.problems)} | {plan.length_m:.0f} |")

@@ -183,9 +183,10 @@ def _cmd_validate(args) -> int:
             kind = _kind_of(path)
             loaded = loaders[kind](path)
             if kind == "mission":
+                from .behaviors.controllers import planner_for
                 from .planning.plan import refuse_unreachable
 
-                refuse_unreachable(loaded, load_robot(args.robot))  # a plot the robot cannot park on
+                refuse_unreachable(loaded, planner_for(loaded, load_robot(args.robot)))  # a plot the robot cannot park on
             print(f"{path}: ok ({kind})")
             if kind == "mission":
                 for warning in _grade_warnings(path, loaded, load_robot(args.robot)):

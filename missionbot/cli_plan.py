@@ -22,13 +22,14 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from .config import load_robot
     from .mission import load_mission, yaw_to_compass_deg
+    from .behaviors.controllers import planner_for
     from .planning.plan import ordered, refuse_unreachable
     from .scenario import Scenario, load_scenario
 
     robot = load_robot(args.robot)
     mission = load_mission(args.mission)
     start = (load_scenario(args.scenario) if args.scenario else Scenario()).start.pose
-    planner = refuse_unreachable(mission, robot)
+    planner = refuse_unreachable(mission, planner_for(mission, robot))
     mission, _ = ordered(mission, planner, start)
     planner.mission = mission
     plan = planner.plan(start, list(range(len(mission.waypoints))))

@@ -11,6 +11,13 @@ def wrap_angle(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
+class Status(enum.Enum):
+    """A behaviour's tick (start / tick → status / stop, as in py_trees)."""
+    RUNNING = "running"
+    SUCCESS = "success"
+    FAILURE = "failure"
+
+
 class Side(enum.Enum):
     LEFT = "left"
     RIGHT = "right"

@@ -70,9 +70,10 @@ class RunOptions:
 
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
+    from .behaviors.controllers import planner_for
     from .planning.plan import ordered, refuse_unreachable
 
-    planner = refuse_unreachable(mission, robot)  # an unreachable plot: refused before anything moves
+    planner = refuse_unreachable(mission, planner_for(mission, robot))  # an unreachable plot: refused before anything moves
     mission, _ = ordered(mission, planner, scenario.start.pose)
     planner.mission = mission
     plan = planner.plan(scenario.start.pose, list(range(len(mission.waypoints))))

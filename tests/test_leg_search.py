@@ -18,7 +18,8 @@ from missionbot.fsm.leg_search import RETRY_S, DoubtPlanners, Found, LegRequest,
 from missionbot.fsm.navigation import Navigation
 from missionbot.messages import Pose
 from missionbot.mission import load_mission
-from missionbot.planning.plan import MissionPlanner, target_of
+from missionbot.behaviors.controllers import planner_for
+from missionbot.planning.plan import target_of
 
 ROOT = Path(__file__).resolve().parent.parent
 EDGE_FIELD = ("name: edge\nboundary: [{x: -3, y: -6}, {x: 12, y: -6}, {x: 12, y: 6}, {x: -3, y: 6}]\n"
@@ -33,7 +34,7 @@ def navigation(tmp_path, **localisation):
     robot = dataclasses.replace(robot, localisation=dataclasses.replace(robot.localisation, **localisation))
     runner = SimpleNamespace(mission=mission, index=0, waypoint=mission.waypoints[0], robot=robot, position_sigma=1.0,
                              last_parked_id=lambda: None, parking_tolerance_m=lambda: mission.waypoints[0].tolerance_m)
-    return Navigation(runner, MissionPlanner(mission, robot)), runner
+    return Navigation(runner, planner_for(mission, robot)), runner
 
 
 def test_the_doubt_is_the_95_percent_radius_rounded_up_to_the_planners_step():

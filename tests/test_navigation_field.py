@@ -9,7 +9,8 @@ from missionbot.config import load_robot
 from missionbot.fsm.navigation import MAX_REPLANS, SLOW_SPEED_MPS, Navigation
 from missionbot.messages import DriveCommand, Pose
 from missionbot.mission import load_mission
-from missionbot.planning.plan import MissionPlanner, target_of
+from missionbot.behaviors.controllers import planner_for
+from missionbot.planning.plan import target_of
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -20,7 +21,7 @@ def navigation(tmp_path):
                     "waypoints:\n  - {id: e, x: 10.7, y: 0.0, heading_deg: 270, tasks: [lower_chamber, measure, "
                     "raise_chamber]}\n")
     robot, mission = load_robot(), load_mission(path)
-    planner = MissionPlanner(mission, robot)
+    planner = planner_for(mission, robot)
     runner = SimpleNamespace(mission=mission, index=0, waypoint=mission.waypoints[0], robot=robot, position_sigma=None,
                              last_parked_id=lambda: None,
                              limits=SimpleNamespace(max_speed=robot.limits.max_speed_mps),

@@ -17,7 +17,8 @@ from missionbot.cli import main
 from missionbot.config import load_robot
 from missionbot.messages import Pose
 from missionbot.mission import load_mission
-from missionbot.planning.plan import MissionPlanner, target_of
+from missionbot.behaviors.controllers import planner_for
+from missionbot.planning.plan import target_of
 from missionbot.planning.rollout import roll
 from missionbot.trials.footprint import FootprintChecker
 from missionbot.yamlsource import ConfigError
@@ -46,7 +47,7 @@ def truth_check(mission, robot, legs, exclude_previous=True):
 
 def test_the_field_plan_keeps_the_footprint_inside_off_keep_outs_and_plots():
     robot, mission = load_robot(), load_mission(ROOT / "missions" / "field.yaml")
-    planner = MissionPlanner(mission, robot)
+    planner = planner_for(mission, robot)
     plan = planner.plan(Pose(0.0, 0.0, 0.0))
     assert not plan.problems and len(plan.legs) == 5
     assert sorted(plan.order) == sorted(wp.id for wp in mission.waypoints)
@@ -64,7 +65,7 @@ waypoints:
 
 def test_a_direct_approach_that_would_leave_the_field_is_replanned_not_driven(tmp_path):
     robot, mission = load_robot(), load_mission(write(tmp_path, EDGE))
-    planner = MissionPlanner(mission, robot)
+    planner = planner_for(mission, robot)
     wp = mission.waypoints[0]
     # what the Park & Kuipers law alone would drive (facing east to a plot 2 m from the edge, facing west)
     goal = Goal(planner.legs.goal_of(target_of(wp)), wp.tolerance_m, wp.tolerance_rad, 1.0)
@@ -84,7 +85,7 @@ def test_a_direct_approach_that_would_leave_the_field_is_replanned_not_driven(tm
 def test_a_plot_facing_away_from_the_edge_is_approached_in_reverse_with_a_capped_staging(tmp_path):
     text = EDGE.replace("x: 10.0, y: 0.0, heading_deg: 270", "x: 10.7, y: 0.0, heading_deg: 270")
     robot, mission = load_robot(), load_mission(write(tmp_path, text))
-    planner = MissionPlanner(mission, robot)
+    planner = planner_for(mission, robot)
     assert not planner.problems()
     leg = planner.legs.plan(Pose(0.0, 0.0, 0.0), target_of(mission.waypoints[0]))
     # facing west with its back 1.3 m from the east edge: staged in front of the plot, backed in
@@ -110,7 +111,7 @@ def test_order_shortest_plans_a_shorter_route_than_as_given(tmp_path):
     plans = {}
     for order in ("as_given", "shortest"):
         mission = load_mission(write(tmp_path, ZIGZAG.replace("ORDER", order), f"{order}.yaml"))
-        planner = MissionPlanner(mission, robot)
+        planner = planner_for(mission, robot)
         plans[order] = planner.plan(Pose(0.0, 0.0, 0.0))
     assert plans["as_given"].order == ["p1", "p2", "p3", "p4"]
     assert plans["shortest"].order == ["p4", "p2", "p3", "p1"] or plans["shortest"].order[0] in ("p4", "p2")
@@ -226,7 +227,7 @@ def test_a_real_non_convex_field_plots_near_its_notch_and_edges(tmp_path):
     path = write(tmp_path, "\n".join(lines[:-1]) + "\n")
     robot, mission = load_robot(), load_mission(path)
     inner = poly.buffer(-5.0).representative_point()  # the centroid lies in the notch: start well inside
-    plan = MissionPlanner(mission, robot).plan(Pose(inner.x, inner.y, 0.0))
+    plan = planner_for(mission, robot).plan(Pose(inner.x, inner.y, 0.0))
     assert not plan.problems and len(plan.legs) == 3
     assert truth_check(mission, robot, plan.legs).counts == {}
     # the same field with a waypoint in the notch (outside the field): refused
@@ -240,5 +241,23 @@ def test_a_real_non_convex_field_plots_near_its_notch_and_edges(tmp_path):
 def test_the_same_plot_visited_again_is_no_plot_too_close(tmp_path):
     text = EDGE + "  - {id: again, x: 10.0, y: 0.0, heading_deg: 270, tasks: [lower_chamber, measure, raise_chamber]}\n"
     robot, mission = load_robot(), load_mission(write(tmp_path, text))
-    plan = MissionPlanner(mission, robot).plan(Pose(0.0, 0.0, 0.0))
+    plan = planner_for(mission, robot).plan(Pose(0.0, 0.0, 0.0))
     assert not plan.problems and [leg.target for leg in plan.legs] == ["by-the-edge", "again"]
+
+
+def test_planning_imports_no_behaviour_fsm_driver_or_simulator():
+    """DESIGN's arrow fsm → behaviors → planning: the planner gets the controllers it rolls out
+    (behaviors.controllers), it never imports them, not even inside a function."""
+    import ast
+
+    forbidden = {"behaviors", "fsm", "drivers", "sim"}
+    for path in (ROOT / "missionbot" / "planning").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for name in names:
+                assert not set(name.split(".")) & forbidden, f"planning/{path.name} imports {name}"

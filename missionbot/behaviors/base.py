@@ -1,17 +1,10 @@
 """The lifecycle every behaviour follows (as in py_trees): start, tick → status, stop; never blocks."""
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose
-
-
-class Status(enum.Enum):
-    RUNNING = "running"
-    SUCCESS = "success"
-    FAILURE = "failure"
+from ..messages import DriveCommand, Pose, Status  # noqa: F401  (Status: the behaviours' own)
 
 
 @dataclass(frozen=True)

@@ -8,18 +8,12 @@ import math
 from dataclasses import dataclass
 
 from ..messages import DriveCommand, Pose, wrap_angle as wrap
+from ..planning.controllers import Via
 from .approach import ApproachConfig, GracefulApproach
 from .base import Goal, Output, Status
 from .graceful import MotionLimits, limit
 
 logger = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Via:
-    x: float
-    y: float
-    reverse: bool = False
 
 
 @dataclass(frozen=True)

@@ -302,7 +302,7 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
 def _plot_checker(cfg: RandomPlots, poly, keep_outs):
     """plot_fits(x, y, heading_deg): the default robot can park there and approach it (the planner's check)."""
     from ..mission import Mission, Waypoint, compass_deg_to_yaw
-    from ..planning.plan import MissionPlanner
+    from ..behaviors.controllers import planner_for
 
     robot = load_robot()
     rects = tuple(((x, y), (x + w, y), (x + w, y + h), (x, y + h)) for x, y, w, h in keep_outs)
@@ -310,7 +310,7 @@ def _plot_checker(cfg: RandomPlots, poly, keep_outs):
     def fits(x: float, y: float, heading: float) -> bool:
         wp = Waypoint("p", x, y, compass_deg_to_yaw(heading), 1.0, 0.05, math.radians(2.0), ())
         mission = Mission("check", "", (wp,), None, tuple(poly), keep_outs=rects)
-        return not MissionPlanner(mission, robot).problems()
+        return not planner_for(mission, robot).problems()
 
     return fits
 

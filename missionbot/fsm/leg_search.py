@@ -67,10 +67,10 @@ class DoubtPlanners:
     """A leg planner per doubt: the mission's field with margins and plot discs grown by it."""
 
     def __init__(self, mission, robot, bare=None):
-        from ..planning.plan import MissionPlanner
+        from ..behaviors.controllers import planner_for
 
         self.mission = mission
-        self.bare = bare or MissionPlanner(mission, robot).legs
+        self.bare = bare or planner_for(mission, robot).legs
         self._at: dict[float, object] = {0.0: self.bare}
 
     def at(self, doubt_m: float):
@@ -84,7 +84,7 @@ class DoubtPlanners:
             wider.bare = f
             if len(self._at) > 24:
                 self._at = {0.0: self.bare}
-            self._at[key] = LegPlanner(wider, legs.footprint, legs.limits, legs.approach_cfg, legs.park_cfg)
+            self._at[key] = LegPlanner(wider, legs.footprint, legs.controllers)
         return self._at[key]
 
     def answer(self, request: LegRequest) -> LegAnswer:

@@ -11,6 +11,7 @@ import numpy as np
 import shapely
 
 from ..messages import Pose
+from .controllers import Controllers, Via
 from .field import Field
 from .footprint import Footprint
 from .graph import VisibilityGraph
@@ -41,7 +42,7 @@ class Leg:
     target: str
     kind: str  # direct | path
     reverse: bool
-    vias: tuple = ()  # behaviors.leg.Via
+    vias: tuple = ()  # controllers.Via
     final_yaw: float | None = None
     staging_m: float | None = None
     rollout: Rollout | None = None
@@ -68,9 +69,8 @@ class Leg:
 
 
 class LegPlanner:
-    def __init__(self, field_: Field, footprint: Footprint, limits, approach_cfg, park_cfg):
-        self.field, self.footprint = field_, footprint
-        self.limits, self.approach_cfg, self.park_cfg = limits, approach_cfg, park_cfg
+    def __init__(self, field_: Field, footprint: Footprint, controllers: Controllers):
+        self.field, self.footprint, self.controllers = field_, footprint, controllers
         self._graphs: dict = {}
         self._links: dict = {}
 
@@ -145,19 +145,15 @@ class LegPlanner:
         return self.footprint.axle_for(target.x, target.y, target.yaw)
 
     # -- the behaviours, as the mission runner builds them ---------------------------------------
-    def approach_behaviour(self, leg: Leg, target: Target):
-        from ..behaviors.base import Goal
-        from ..behaviors.leg import PlannedApproach
+    def _goal(self, leg: Leg, target: Target):
+        return self.controllers.goal(self.goal_of(target), target.tolerance_m, target.tolerance_rad, target.speed,
+                                     leg.reverse)
 
-        goal = Goal(self.goal_of(target), target.tolerance_m, target.tolerance_rad, target.speed, leg.reverse)
-        return PlannedApproach(goal, self.limits, self.approach_cfg, leg.vias, leg.final_yaw)
+    def approach_behaviour(self, leg: Leg, target: Target):
+        return self.controllers.approach(self._goal(leg, target), leg.vias, leg.final_yaw)
 
     def park_behaviour(self, leg: Leg, target: Target, exclude):
-        from ..behaviors.base import Goal
-        from ..behaviors.park import PrecisionPark
-
-        goal = Goal(self.goal_of(target), target.tolerance_m, target.tolerance_rad, target.speed, leg.reverse)
-        park = PrecisionPark(goal, self.limits, self.park_cfg)
+        park = self.controllers.park(self._goal(leg, target))
         park.staging_planner = lambda pose, g, distance: self.staging_distance(pose, g, distance, exclude)
         return park
 
@@ -174,19 +170,17 @@ class LegPlanner:
     def staging_distance(self, pose: Pose, goal, wanted: float, exclude) -> float | None:
         """The largest staging distance up to ``wanted`` whose staging and final line, rolled out
         from ``pose``, stay in the free space."""
-        from ..behaviors.park import PrecisionPark
-
         if self.open_around(pose, goal.pose, exclude):
             return wanted
 
         for d in sorted({wanted} | {c for c in STAGING_CHOICES_M if c < wanted}, reverse=True):
-            park = PrecisionPark(goal, self.limits, self.park_cfg)
+            park = self.controllers.park(goal)
             park.staging_planner = lambda *_a, d=d: d
             park.start(0.0, pose)
             if park.phase != "stage":  # already on the line
                 park._stagings = 0
                 park._stage(0.0, pose)
-            rollout = roll(park, pose, max_s=self.park_cfg.timeout_s, started=True)
+            rollout = roll(park, pose, max_s=self.controllers.park_timeout_s, started=True)
             if rollout.ok and self.fits(rollout.poses, exclude):
                 return d
         return None
@@ -214,23 +208,21 @@ class LegPlanner:
 
     def _roll(self, leg: Leg, start: Pose, target: Target, exclude) -> Rollout | None:
         approach = self.approach_behaviour(leg, target)
-        first = roll(approach, start, max_s=self.approach_cfg.timeout_s)
+        first = roll(approach, start, max_s=self.controllers.approach_timeout_s)
         if not first.ok or not self.fits(first.poses, exclude, grace=True):
             return None
         park = self.park_behaviour(leg, target, exclude)
         park.start(first.time_s, first.end, approach.previous)
-        second = roll(park, first.end, max_s=self.park_cfg.timeout_s, started=True, t0=first.time_s)
+        second = roll(park, first.end, max_s=self.controllers.park_timeout_s, started=True, t0=first.time_s)
         if not second.ok or not self.fits(second.poses, exclude):
             return None
         return Rollout(np.vstack([first.poses, second.poses]), True, first.time_s + second.time_s,
                        first.length_m + second.length_m)
 
     def _candidates(self, start: Pose, target: Target, goal: Pose, exclude):
-        from ..behaviors.leg import Via
-
         yield Leg(target.id, "direct", target.reverse)  # the Park & Kuipers approach, as without a field
         fp = self.footprint
-        wanted = 2.0 * self.park_cfg.staging_m
+        wanted = 2.0 * self.controllers.staging_m
         # the longest staging that fits first (more line to align on), backing in where that is what fits
         for d in sorted({min(wanted, c) for c in STAGING_CHOICES_M}, reverse=True):
             for reverse in (target.reverse, not target.reverse):

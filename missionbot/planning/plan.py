@@ -11,6 +11,7 @@ import numpy as np
 
 from ..messages import Pose
 from .field import Field, Plot
+from .controllers import Controllers
 from .footprint import Footprint
 from .legs import STAGING_CHOICES_M, Leg, LegPlanner, Target
 from .order import route_length, shortest_order
@@ -64,14 +65,14 @@ def target_of(wp) -> Target:
 
 
 class MissionPlanner:
-    def __init__(self, mission, robot):
-        from ..behaviors.goto import approach_config, motion_limits, park_config
+    """``controllers``: the robot's own, rolled out for every leg (behaviors.controllers.planner_for
+    builds a planner with them)."""
 
+    def __init__(self, mission, robot, controllers: Controllers):
         self.mission, self.robot = mission, robot
         self.field = field_of(mission)
         self.footprint = Footprint.of(robot)
-        self.legs = LegPlanner(self.field, self.footprint, motion_limits(robot), approach_config(robot),
-                               park_config(robot))
+        self.legs = LegPlanner(self.field, self.footprint, controllers)
 
     # -- start-independent checks ----------------------------------------------------------------
     def problems(self) -> list[Problem]:
@@ -84,8 +85,6 @@ class MissionPlanner:
         return out
 
     def _plot_problem(self, wp) -> str | None:
-        from ..behaviors.base import Goal
-        from ..behaviors.park import PrecisionPark
         from .rollout import roll
 
         target = target_of(wp)
@@ -109,9 +108,9 @@ class MissionPlanner:
             for d in sorted(set(STAGING_CHOICES_M), reverse=True):
                 start = Pose(goal.x - direction * d * math.cos(goal.yaw), goal.y - direction * d * math.sin(goal.yaw),
                              goal.yaw)
-                park = PrecisionPark(Goal(goal, wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, reverse),
-                                     self.legs.limits, self.legs.park_cfg)
-                rollout = roll(park, start, max_s=self.legs.park_cfg.timeout_s)
+                controllers = self.legs.controllers
+                park = controllers.park(controllers.goal(goal, wp.tolerance_m, wp.tolerance_rad, wp.speed_mps, reverse))
+                rollout = roll(park, start, max_s=controllers.park_timeout_s)
                 if rollout.ok and self.legs.fits(rollout.poses, exclude):
                     return None
         return f"{wp.id}: no final approach fits in the free space (forward or reverse, staging 0.35..2 m)"
@@ -134,7 +133,7 @@ class MissionPlanner:
         graph = self.legs.cost_graph()
         wps = self.mission.waypoints
         goals = [self.legs.goal_of(target_of(wp)) for wp in wps]
-        d = self.legs.park_cfg.staging_m * 1.5
+        d = self.legs.controllers.staging_m * 1.5
         approach = [(g.x - (-1.0 if wp.reverse else 1.0) * d * math.cos(g.yaw),
                      g.y - (-1.0 if wp.reverse else 1.0) * d * math.sin(g.yaw)) for g, wp in zip(goals, wps)]
         departures = [(start.x, start.y)] + [(g.x, g.y) for g in goals]
@@ -172,11 +171,10 @@ class MissionPlanner:
         return plan
 
 
-def refuse_unreachable(mission, robot, planner: MissionPlanner | None = None) -> MissionPlanner:
+def refuse_unreachable(mission, planner: MissionPlanner) -> MissionPlanner:
     """Raise ``file:line: waypoints[i]: why`` for the first plot that cannot be reached at all."""
     from ..yamlsource import ConfigError
 
-    planner = planner or MissionPlanner(mission, robot)
     problems = planner.problems()
     if problems:
         p = problems[0]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..messages import Pose
+from ..messages import Pose, Status
 
 DT = 0.05  # s: the control rate (20 Hz)
 
@@ -29,8 +29,6 @@ class Rollout:
 def roll(behaviour, start: Pose, max_s: float = 300.0, dt: float = DT, started: bool = False,
          t0: float = 0.0) -> Rollout:
     """Tick ``behaviour`` (start/tick lifecycle) from ``start`` until it succeeds, fails or ``max_s``."""
-    from ..behaviors.base import Status
-
     x, y, yaw = start.x, start.y, start.yaw
     if not started:
         behaviour.start(t0, start)
