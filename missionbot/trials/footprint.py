@@ -13,6 +13,8 @@ from shapely.geometry import Point, Polygon
 from ..planning.footprint import Footprint
 
 MAX_KEPT = 5  # texts kept per kind (a long excursion is one violation, not a thousand)
+QUAD_SEGS = 16  # the buffers' arcs: a chord lies inside its arc by r·(1 − cos(π/4/QUAD_SEGS)) < 0.25 % r
+FAST_MARGIN_M = 1e-3  # beyond the chords' error: the cheap tests decide only with this much to spare
 
 
 @dataclass
@@ -25,6 +27,7 @@ class FootprintChecker:
     counts: dict = field(default_factory=dict)
     texts: dict = field(default_factory=dict)
     _inside: dict = field(default_factory=dict)  # kind -> currently violating (an episode counts once)
+    _fast: "_FastTests | None" = field(default=None, repr=False)
 
     @classmethod
     def of(cls, mission, robot) -> "FootprintChecker":
@@ -34,23 +37,7 @@ class FootprintChecker:
 
     def check(self, now: float, x: float, y: float, yaw: float, allowed: frozenset = frozenset()) -> None:
         """One true pose; ``allowed``: plots whose disc the wheels may enter (target, the one just left)."""
-        pose = np.array([[x, y, yaw]])
-        body = self.footprint.polygons(pose)[0]
-        found = {}
-        if self.boundary is not None and not self.boundary.covers(body):
-            found["boundary"] = f"t={now:.2f}: the true footprint left the boundary at ({x:.2f}, {y:.2f})"
-        for k, polygon in enumerate(self.keep_outs):
-            if polygon.intersects(body):
-                found["keep_out"] = f"t={now:.2f}: the true footprint over keep_out[{k}] at ({x:.2f}, {y:.2f})"
-        wheels = self.footprint.wheel_polygons(pose)[0]
-        near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
-        for pid, px, py in self.plots:
-            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
-                continue
-            d = float(min(shapely.distance(Point(px, py), wheels)))
-            if d < self.clearance_m:
-                found["plot_trampled"] = (f"t={now:.2f}: a wheel {d:.2f} m from plot {pid} "
-                                          f"(clearance {self.clearance_m} m)")
+        found = self._found(now, x, y, yaw, allowed)
         for kind in ("boundary", "keep_out", "plot_trampled"):
             if kind in found and not self._inside.get(kind):
                 self.counts[kind] = self.counts.get(kind, 0) + 1
@@ -58,6 +45,74 @@ class FootprintChecker:
                 if len(kept) < MAX_KEPT:
                     kept.append(found[kind])
             self._inside[kind] = kind in found
+
+    def _found(self, now: float, x: float, y: float, yaw: float, allowed: frozenset) -> dict:
+        """What the exact polygon check finds at this pose, the polygons built only where a cheap
+        conservative test (discs around the axle and the wheels) cannot decide."""
+        if self._fast is None:
+            self._fast = _FastTests.of(self)
+        fast = self._fast
+        found = {}
+        body = None
+        if self.boundary is not None and not shapely.contains_xy(fast.boundary_eroded, x, y):
+            if fast.axle_inside_body and not shapely.intersects_xy(fast.boundary, x, y):
+                found["boundary"] = self._text_boundary(now, x, y)  # the axle (inside the body) outside
+            else:
+                body = self.footprint.polygons(np.array([[x, y, yaw]]))[0]
+                if not self.boundary.covers(body):
+                    found["boundary"] = self._text_boundary(now, x, y)
+        for k, (polygon, grown) in enumerate(zip(self.keep_outs, fast.keep_outs_grown)):
+            if shapely.intersects_xy(grown, x, y):
+                if body is None:
+                    body = self.footprint.polygons(np.array([[x, y, yaw]]))[0]
+                if polygon.intersects(body):
+                    found["keep_out"] = self._text_keep_out(now, k, x, y)
+        wheels = None
+        c, s = math.cos(yaw), math.sin(yaw)
+        near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed] if allowed else ()
+        for pid, px, py in self.plots:
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
+                continue
+            nearest = min(math.hypot(px - (x - s * cy), py - (y + c * cy)) for cy in fast.wheel_offsets)
+            if nearest - fast.wheel_extent > self.clearance_m + FAST_MARGIN_M:
+                continue  # every wheel's disc clear of the plot's
+            if wheels is None:
+                wheels = self.footprint.wheel_polygons(np.array([[x, y, yaw]]))[0]
+            d = float(min(shapely.distance(Point(px, py), wheels)))
+            if d < self.clearance_m:
+                found["plot_trampled"] = self._text_trampled(now, pid, d)
+        return found
+
+    def found_exact(self, now: float, x: float, y: float, yaw: float, allowed: frozenset = frozenset()) -> dict:
+        """The plain polygon check at one pose (the reference the fast path must equal)."""
+        pose = np.array([[x, y, yaw]])
+        body = self.footprint.polygons(pose)[0]
+        found = {}
+        if self.boundary is not None and not self.boundary.covers(body):
+            found["boundary"] = self._text_boundary(now, x, y)
+        for k, polygon in enumerate(self.keep_outs):
+            if polygon.intersects(body):
+                found["keep_out"] = self._text_keep_out(now, k, x, y)
+        wheels = self.footprint.wheel_polygons(pose)[0]
+        near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
+        for pid, px, py in self.plots:
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
+                continue
+            d = float(min(shapely.distance(Point(px, py), wheels)))
+            if d < self.clearance_m:
+                found["plot_trampled"] = self._text_trampled(now, pid, d)
+        return found
+
+    @staticmethod
+    def _text_boundary(now, x, y) -> str:
+        return f"t={now:.2f}: the true footprint left the boundary at ({x:.2f}, {y:.2f})"
+
+    @staticmethod
+    def _text_keep_out(now, k, x, y) -> str:
+        return f"t={now:.2f}: the true footprint over keep_out[{k}] at ({x:.2f}, {y:.2f})"
+
+    def _text_trampled(self, now, pid, d) -> str:
+        return f"t={now:.2f}: a wheel {d:.2f} m from plot {pid} (clearance {self.clearance_m} m)"
 
     def observe(self, now: float, true_pose, runner) -> None:
         """For run_mission's truth_observer: the runner tells which plots the wheels may near."""
@@ -71,3 +126,36 @@ class FootprintChecker:
 
     def violations(self) -> list[str]:
         return [f"{kind}: {text}" for kind, texts in self.texts.items() for text in texts]
+
+
+@dataclass
+class _FastTests:
+    """Conservative shapes for one checker. The body lies inside the disc of the circumradius R
+    around the axle, each wheel inside a disc around its centre: an axle point inside the boundary
+    eroded by a bit more than R proves the body covered; one outside every keep-out grown by a bit
+    more than R proves it clear of them. Anything else goes to the polygons."""
+    boundary: object
+    boundary_eroded: object
+    keep_outs_grown: list
+    axle_inside_body: bool
+    wheel_offsets: tuple  # lateral offsets of the wheel centres (the axle is at x = 0)
+    wheel_extent: float  # half diagonal of a wheel's patch
+
+    @classmethod
+    def of(cls, checker: "FootprintChecker") -> "_FastTests":
+        f = checker.footprint
+        grow = f.circumradius * 1.01 + FAST_MARGIN_M  # 1 % > the chords' 0.25 %
+        boundary = eroded = None
+        if checker.boundary is not None:
+            boundary = shapely.Polygon(checker.boundary)
+            eroded = boundary.buffer(-grow, quad_segs=QUAD_SEGS)
+            shapely.prepare(boundary)
+            shapely.prepare(eroded)
+        grown = []
+        for polygon in checker.keep_outs:
+            g = polygon.buffer(grow, quad_segs=QUAD_SEGS)
+            shapely.prepare(g)
+            grown.append(g)
+        half = f.wheel_separation / 2.0
+        return cls(boundary, eroded, grown, f.front > 0 and f.rear > 0 and f.half_width > 0,
+                   (half, -half), math.hypot(f.wheel_radius, f.wheel_width / 2.0) * 1.001)
