@@ -39,7 +39,7 @@ def test_fast_and_exact_agree_on_random_poses_around_every_edge():
     seen = {"boundary": 0, "keep_out": 0, "plot_trampled": 0}
     for i, (x, y, yaw) in enumerate(poses):
         allowed = frozenset(rng.choice(ids, size=int(rng.integers(0, 3)), replace=False)) if i % 3 else frozenset()
-        fast = checker._found(float(i), float(x), float(y), float(yaw), allowed)
+        fast = checker._found_fast(float(i), float(x), float(y), float(yaw), allowed)
         exact = checker.found_exact(float(i), float(x), float(y), float(yaw), allowed)
         assert fast == exact, (x, y, yaw, allowed)
         for kind in fast:
@@ -47,6 +47,37 @@ def test_fast_and_exact_agree_on_random_poses_around_every_edge():
     # the sample does straddle every edge: each kind found, and most poses found clean
     assert all(count > 50 for count in seen.values()), seen
     assert sum(seen.values()) < len(poses)
+
+
+def test_the_cached_safe_disc_agrees_with_exact_along_random_walks_across_every_edge():
+    """Walks as the robot drives (2-4 cm a step, the heading drifting), each from a random place
+    in or near the field, the allowed plots changing on the way: at every step the cached check
+    finds exactly what the polygons find."""
+    checker = FootprintChecker.of(load_mission(FIELD), load_robot())
+    rng = np.random.default_rng(7)
+    ids = [pid for pid, _, _ in checker.plots]
+    minx, miny, maxx, maxy = checker.boundary.bounds
+    found_any, cached = set(), 0
+    for walk in range(24):
+        x, y = rng.uniform(minx - 1, maxx + 1), rng.uniform(miny - 1, maxy + 1)
+        if walk % 3 == 0:  # start on a plot, to walk through its disc
+            _, x, y = checker.plots[walk % len(checker.plots)]
+        yaw, heading = rng.uniform(-math.pi, math.pi), rng.uniform(-math.pi, math.pi)
+        allowed = frozenset()
+        for step in range(250):
+            if step % 80 == 0:
+                allowed = frozenset(rng.choice(ids, size=int(rng.integers(0, 2)), replace=False))
+            heading += rng.normal(0.0, 0.15)
+            yaw += rng.normal(0.0, 0.1)
+            d = rng.uniform(0.02, 0.04)
+            x, y = x + d * math.cos(heading), y + d * math.sin(heading)
+            before = checker._safe
+            fast = checker._found(0.0, x, y, yaw, allowed)
+            cached += before is not None and checker._safe is before
+            assert fast == checker.found_exact(0.0, x, y, yaw, allowed), (walk, step, x, y, yaw, allowed)
+            found_any |= set(fast)
+    assert found_any == {"boundary", "keep_out", "plot_trampled"}, found_any
+    assert cached > 1000  # the walks did mostly run on the cached disc
 
 
 def test_the_fast_path_builds_no_polygon_well_inside_the_field(monkeypatch):

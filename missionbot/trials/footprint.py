@@ -28,6 +28,7 @@ class FootprintChecker:
     texts: dict = field(default_factory=dict)
     _inside: dict = field(default_factory=dict)  # kind -> currently violating (an episode counts once)
     _fast: "_FastTests | None" = field(default=None, repr=False)
+    _safe: tuple | None = field(default=None, repr=False)  # (x, y, radius, allowed) of the last safe disc
 
     @classmethod
     def of(cls, mission, robot) -> "FootprintChecker":
@@ -47,8 +48,40 @@ class FootprintChecker:
             self._inside[kind] = kind in found
 
     def _found(self, now: float, x: float, y: float, yaw: float, allowed: frozenset) -> dict:
-        """What the exact polygon check finds at this pose, the polygons built only where a cheap
-        conservative test (discs around the axle and the wheels) cannot decide."""
+        """What the exact polygon check finds at this pose. Cheapest first: inside the last safe
+        disc (every axle point in it is clear of everything, at any heading) nothing is found;
+        otherwise the conservative disc tests, and the polygons only where those cannot decide."""
+        safe = self._safe
+        if safe is not None and safe[3] == allowed and math.hypot(x - safe[0], y - safe[1]) < safe[2]:
+            return {}
+        found = self._found_fast(now, x, y, yaw, allowed)
+        self._safe = None if found else self._safe_disc(x, y, allowed)
+        return found
+
+    def _safe_disc(self, x: float, y: float, allowed: frozenset):
+        """(x, y, radius, allowed): how far the axle may move from here, any heading, and stay
+        clear of the boundary, every keep-out and every plot disc not exempt under ``allowed``."""
+        fast = self._fast
+        point = Point(x, y)
+        radius = math.inf
+        R = self.footprint.circumradius
+        if self.boundary is not None:
+            if not shapely.contains_xy(fast.boundary, x, y):
+                return None
+            radius = float(shapely.distance(fast.boundary_ring, point)) - R
+        for polygon in self.keep_outs:
+            radius = min(radius, float(shapely.distance(polygon, point)) - R)
+        near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
+        reach = min(R, fast.wheel_reach)
+        for pid, px, py in self.plots:
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed):
+                continue
+            radius = min(radius, math.hypot(px - x, py - y) - self.clearance_m - reach)
+        radius -= FAST_MARGIN_M
+        return (x, y, radius, allowed) if radius > 0.0 else None
+
+    def _found_fast(self, now: float, x: float, y: float, yaw: float, allowed: frozenset) -> dict:
+        """The polygons built only where a conservative disc test cannot decide."""
         if self._fast is None:
             self._fast = _FastTests.of(self)
         fast = self._fast
@@ -136,19 +169,22 @@ class _FastTests:
     more than R proves it clear of them. Anything else goes to the polygons."""
     boundary: object
     boundary_eroded: object
+    boundary_ring: object
     keep_outs_grown: list
     axle_inside_body: bool
     wheel_offsets: tuple  # lateral offsets of the wheel centres (the axle is at x = 0)
     wheel_extent: float  # half diagonal of a wheel's patch
+    wheel_reach: float  # the farthest wheel point from the axle
 
     @classmethod
     def of(cls, checker: "FootprintChecker") -> "_FastTests":
         f = checker.footprint
         grow = f.circumradius * 1.01 + FAST_MARGIN_M  # 1 % > the chords' 0.25 %
-        boundary = eroded = None
+        boundary = eroded = ring = None
         if checker.boundary is not None:
             boundary = shapely.Polygon(checker.boundary)
             eroded = boundary.buffer(-grow, quad_segs=QUAD_SEGS)
+            ring = boundary.exterior
             shapely.prepare(boundary)
             shapely.prepare(eroded)
         grown = []
@@ -157,5 +193,6 @@ class _FastTests:
             shapely.prepare(g)
             grown.append(g)
         half = f.wheel_separation / 2.0
-        return cls(boundary, eroded, grown, f.front > 0 and f.rear > 0 and f.half_width > 0,
-                   (half, -half), math.hypot(f.wheel_radius, f.wheel_width / 2.0) * 1.001)
+        extent = math.hypot(f.wheel_radius, f.wheel_width / 2.0) * 1.001
+        return cls(boundary, eroded, ring, grown, f.front > 0 and f.rear > 0 and f.half_width > 0,
+                   (half, -half), extent, half + extent)
