@@ -287,6 +287,15 @@ class CanLink(can.BusABC):
                 self._queue.append(msg)
                 self._ready.notify()
 
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """A poll (timeout 0, the tick's pump) is one ``_recv_internal`` call, as python-can's
+        ``recv`` makes it (with its truth test on the frame), without its clock reads and
+        log call per frame; anything else is python-can's own."""
+        if timeout == 0 and self._filters is None:
+            msg = self._recv_internal(timeout)[0]
+            return msg if msg else None
+        return super().recv(timeout)
+
     def _recv_internal(self, timeout: float | None):
         if self.threaded:
             self.supervise()

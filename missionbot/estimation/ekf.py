@@ -17,6 +17,7 @@ from filterpy.kalman import KalmanFilter
 from ..messages import FixQuality, GpsFix, GpsVelocity, Pose, wrap_angle as wrap
 from . import gps_policy as policy
 from .gps_model import GpsErrorModel, error_model, position_rows, restart_bias
+from .kf_update import kalman_update
 from .integrity import Event, GpsIntegrity, HealthLevel, HeadingIntegrity
 from .motion import CHI2_1DOF, MotionModel
 from .radius import CIRCULAR_95, point_covariance, radius95
@@ -137,7 +138,7 @@ class PoseEstimator(MotionModel):
             y[row, 0] = wrap(y[row, 0])
         # linearised about the prior: with z' = y + H·x, filterpy's residual z' − H·x is the
         # (angle-wrapped) innovation of the nonlinear model, and its update is the EKF's
-        self.kf.update(y + H @ self.kf.x, R=R, H=H)
+        kalman_update(self.kf, y + H @ self.kf.x, R, H)
         self.kf.x[IYAW, 0] = wrap(self.kf.x[IYAW, 0])
 
     def update_gps(self, fix: GpsFix) -> bool:

@@ -123,6 +123,15 @@ class SimAdapter(can.BusABC):
             raise can.CanOperationError("simulated bus-off")
         self.hub.from_adapter(msg, sender=self)
 
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """A poll (timeout 0) is one ``_recv_internal`` call, as python-can's ``recv`` makes it
+        (with its truth test on the frame), without its
+        clock reads and log call on every frame; anything else is python-can's own."""
+        if timeout == 0 and self._filters is None:
+            msg = self._recv_internal(timeout)[0]
+            return msg if msg else None
+        return super().recv(timeout)
+
     def _recv_internal(self, timeout: float | None):
         if self._pending_error is not None:
             text, self._pending_error = self._pending_error, None
