@@ -106,7 +106,7 @@ def _open_gas(session: Session, scenario: Scenario, device: str, plots: list) ->
         from .sim.serial_pair import serial_pair
 
         port, device_end = serial_pair()
-        sim.gas = SimGasAnalyzer.for_chamber(device_end, scenario.gas, sim.sensor_rng(), plots, robot.chamber)
+        sim.gas = SimGasAnalyzer.for_chamber(device_end, scenario.gas, sim.sensor_rng("gas"), plots, robot.chamber)
     else:
         port = open_port(device)
     return GasAnalyzer(port, robot.gas.gas, robot.gas.timeout_s, robot.gas.model)
@@ -129,7 +129,7 @@ def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None
 
         # pyserial's loop:// would do, but it queues byte by byte: slower than the whole simulation
         gps_port, receiver_end = serial_pair()
-        sim.gps = SimGps(frame, scenario.gps.model, scenario.gps.rate_hz, receiver_end, sim.sensor_rng(),
+        sim.gps = SimGps(frame, scenario.gps.model, scenario.gps.rate_hz, receiver_end, sim.sensor_rng("gps"),
                          tuple(robot.gps.lever_arm_m), hdop=scenario.gps.hdop)
     else:
         gps_port = open_port(gps_device)
@@ -138,7 +138,7 @@ def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None
         from .sim.serial_pair import serial_pair
 
         imu_port, device_end = serial_pair()
-        sim.imu = SimImu(device_end, scenario.imu.rate_hz, sim.sensor_rng(), scenario.imu.compass_offset_deg)
+        sim.imu = SimImu(device_end, scenario.imu.rate_hz, sim.sensor_rng("imu"), scenario.imu.compass_offset_deg)
     else:
         imu_port = open_port(imu_device)
     gps = GpsReceiver(gps_port, frame, allow_missing_checksum=robot.gps.allow_missing_checksum,

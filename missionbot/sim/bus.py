@@ -22,11 +22,11 @@ class Attached(Protocol):
 
 
 class SimCanHub:
-    def __init__(self, clock_now: Callable[[], float], seed: int = 0):
+    def __init__(self, clock_now: Callable[[], float], seed: int = 0, rng=None):
         self.now = clock_now
         self.devices: list[Callable[[can.Message], None]] = []
         self.adapters: list[Attached] = []
-        self.rng = random.Random(seed)
+        self.rng = rng if rng is not None else random.Random(seed)  # random.Random's calls: sim/streams.Noise
         self.drop_rate = 0.0
         self.corrupt_rate = 0.0
         self.frames = 0

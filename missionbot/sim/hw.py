@@ -35,12 +35,12 @@ class SimHardware:
         if pty:
             self.ports = {"gps": PtyPort(), "imu": PtyPort(), "gas": PtyPort()}
             self.robot.gps = SimGps(LocalFrame(*FIELD_DATUM), scenario.gps.model, scenario.gps.rate_hz,
-                                    self.ports["gps"], self.robot.sensor_rng(), tuple(robot.gps.lever_arm_m),
+                                    self.ports["gps"], self.robot.sensor_rng("gps"), tuple(robot.gps.lever_arm_m),
                                     hdop=scenario.gps.hdop)
-            self.robot.imu = SimImu(self.ports["imu"], scenario.imu.rate_hz, self.robot.sensor_rng(),
+            self.robot.imu = SimImu(self.ports["imu"], scenario.imu.rate_hz, self.robot.sensor_rng("imu"),
                                     scenario.imu.compass_offset_deg)
             # no mission here: every plot has the scenario's default flux
-            self.robot.gas = SimGasAnalyzer.for_chamber(self.ports["gas"], scenario.gas, self.robot.sensor_rng(), [],
+            self.robot.gas = SimGasAnalyzer.for_chamber(self.ports["gas"], scenario.gas, self.robot.sensor_rng("gas"), [],
                                                         robot.chamber)
         self._thread: threading.Thread | None = None
 

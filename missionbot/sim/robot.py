@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import logging
-import random
 
 from ..config import RobotConfig
 from ..messages import Pose, Side
 from .bus import SimAdapter, SimCanHub
 from .chamber import SimChamber
 from .gen4 import SimGen4
+from .streams import Noise
 from .world import World
 
 logger = logging.getLogger(__name__)
@@ -20,10 +20,9 @@ class SimRobot:
     def __init__(self, robot: RobotConfig, clock_now, seed: int = 0, start: Pose | None = None,
                  slip: float = 0.0):
         self.robot = robot
-        self.rng = random.Random(seed)
-        self.hub = SimCanHub(clock_now, seed=self.rng.randrange(1 << 30))
-        self.world = World(robot.geometry, start or Pose(0.0, 0.0, 0.0), slip,
-                           random.Random(self.rng.randrange(1 << 30)))
+        self.seed = seed
+        self.hub = SimCanHub(clock_now, rng=self.stream("bus"))
+        self.world = World(robot.geometry, start or Pose(0.0, 0.0, 0.0), slip, self.stream("world"))
         self.controllers: dict[Side, SimGen4] = {}
         for side in Side:
             node = robot.can.node(side)
@@ -42,8 +41,14 @@ class SimRobot:
         self.gas = None  # SimGasAnalyzer
         self.truth_offset = (0.0, 0.0)  # a test-only fault: the truth as reported is shifted
 
-    def sensor_rng(self) -> random.Random:
-        return random.Random(self.rng.randrange(1 << 30))
+    def stream(self, name: str) -> Noise:
+        """The named subsystem's own random stream (sim/streams.py): the same draws for a seed
+        whatever else is attached, in whatever order."""
+        return Noise.named(self.seed, name)
+
+    def sensor_rng(self, name: str) -> Noise:
+        """A sensor's stream, by its name: gps, imu, gas, …"""
+        return self.stream(f"sensor/{name}")
 
     def adapter(self) -> SimAdapter:
         """A new CAN adapter onto the simulated bus (what a USB-CAN dongle is to the real one)."""

@@ -16,7 +16,7 @@ class World:
     geometry: Geometry
     pose: Pose = field(default_factory=lambda: Pose(0.0, 0.0, 0.0))
     slip: float = 0.0  # fraction of rim speed lost, with noise of the same size
-    rng: random.Random = field(default_factory=lambda: random.Random(0))
+    rng: random.Random = field(default_factory=lambda: random.Random(0))  # or sim/streams.Noise
     v: float = 0.0
     omega: float = 0.0
     distance: float = 0.0
