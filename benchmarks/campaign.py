@@ -54,6 +54,10 @@ def _outcomes(out: Path) -> dict:
     return counts
 
 
+def _simulated_s(out: Path) -> float:
+    return sum(json.loads(path.read_text()).get("sim_time_s") or 0.0 for path in (out / "runs").glob("*.json"))
+
+
 def throughput(runs: int, workers: int, before: Path | None) -> None:
     trees = [("after (this tree)", ROOT)] + ([("before", before)] if before else [])
     print(f"first {runs} runs of {SPEC}, {workers} workers, each tree's own spec file, in turn:")
@@ -62,15 +66,18 @@ def throughput(runs: int, workers: int, before: Path | None) -> None:
         with tempfile.TemporaryDirectory() as out:
             wall, cpu = _campaign(tree, runs, workers, Path(out))
             counts = _outcomes(Path(out))
+            simulated = _simulated_s(Path(out))
         done = sum(counts.values())
-        figures[name] = (done / wall * 60, cpu / max(done, 1))
+        figures[name] = (done / wall * 60, cpu / max(done, 1), cpu / max(simulated, 1e-9))
         completed = counts.get("completed", 0)
         print(f"  {name:18s} {wall:7.1f} s wall = {done / wall * 60:5.1f} runs/min; {cpu:7.1f} CPU-s = "
-              f"{cpu / max(done, 1):5.2f} CPU-s per run, {cpu / max(completed, 1):5.2f} per completed run; {counts}")
+              f"{cpu / max(done, 1):5.2f} CPU-s per run, {cpu / max(completed, 1):5.2f} per completed run; "
+              f"{simulated:.0f} s simulated = {1000 * cpu / max(simulated, 1e-9):.1f} CPU-ms per simulated s; {counts}")
     if before:
-        (a_rate, a_cpu), (b_rate, b_cpu) = figures["after (this tree)"], figures["before"]
-        print(f"  after/before: {a_rate / b_rate:.2f}× the runs per minute, {a_cpu / b_cpu:.2f}× the CPU per run")
-    rate, cpu_per_run = figures["after (this tree)"]
+        (a_rate, a_cpu, a_tick), (b_rate, b_cpu, b_tick) = figures["after (this tree)"], figures["before"]
+        print(f"  after/before: {a_rate / b_rate:.2f}× the runs per minute, {a_cpu / b_cpu:.2f}× the CPU per run, "
+              f"{a_tick / b_tick:.2f}× the CPU per simulated second ({b_tick / a_tick:.2f}× the throughput per tick)")
+    rate, cpu_per_run, _ = figures["after (this tree)"]
     print(f"  projected 1e5 runs: {cpu_per_run * 1e5 / 3600:.0f} CPU-hours "
           f"({1e5 / rate / 60:.0f} h on these {workers} workers)")
 
