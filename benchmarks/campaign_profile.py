@@ -1,7 +1,7 @@
 """cProfile of campaign runs (prints; not a test): the lockstep tick's top entries by own time,
 for a few runs of campaigns/random.yaml drawn from their seeds.
 
-    python benchmarks/campaign_profile.py [--seeds 0 1 2] [--top 25]"""
+    python benchmarks/campaign_profile.py [--seeds 0 1 2] [--top 25] [--sort tottime|cumulative]"""
 from __future__ import annotations
 
 import argparse
@@ -22,6 +22,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--top", type=int, default=25)
+    parser.add_argument("--sort", choices=["tottime", "cumulative"], default="tottime")
     args = parser.parse_args()
     logging.getLogger("missionbot").setLevel(logging.ERROR)
     spec = load_campaign(ROOT / "campaigns" / "random.yaml")
@@ -41,7 +42,7 @@ def main() -> None:
     print(f"{len(args.seeds)} runs: {sim_s:.0f} s simulated in {cpu:.1f} CPU-s ({sim_s / cpu:.0f}× real time, "
           "under the profiler)")
     text = io.StringIO()
-    pstats.Stats(profile, stream=text).sort_stats("tottime").print_stats(args.top)
+    pstats.Stats(profile, stream=text).sort_stats(args.sort).print_stats(args.top)
     print(text.getvalue())
 
 
