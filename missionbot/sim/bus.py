@@ -22,11 +22,11 @@ class Attached(Protocol):
 
 
 class SimCanHub:
-    def __init__(self, clock_now: Callable[[], float], seed: int = 0):
+    def __init__(self, clock_now: Callable[[], float], seed: int = 0, rng=None):
         self.now = clock_now
         self.devices: list[Callable[[can.Message], None]] = []
         self.adapters: list[Attached] = []
-        self.rng = random.Random(seed)
+        self.rng = rng if rng is not None else random.Random(seed)  # random.Random's calls: sim/streams.Noise
         self.drop_rate = 0.0
         self.corrupt_rate = 0.0
         self.frames = 0
@@ -122,6 +122,15 @@ class SimAdapter(can.BusABC):
         if self.bus_off:
             raise can.CanOperationError("simulated bus-off")
         self.hub.from_adapter(msg, sender=self)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """A poll (timeout 0) is one ``_recv_internal`` call, as python-can's ``recv`` makes it
+        (with its truth test on the frame), without its
+        clock reads and log call on every frame; anything else is python-can's own."""
+        if timeout == 0 and self._filters is None:
+            msg = self._recv_internal(timeout)[0]
+            return msg if msg else None
+        return super().recv(timeout)
 
     def _recv_internal(self, timeout: float | None):
         if self._pending_error is not None:
