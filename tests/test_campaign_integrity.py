@@ -241,8 +241,12 @@ def test_the_readme_cluster_lines_as_written_and_a_run_that_kills_its_worker_the
     finally:
         for proc in procs:
             os.killpg(proc.pid, signal.SIGTERM)
-        for proc in procs:
-            proc.wait(timeout=30)
+        for proc in procs:  # a worker still inside a queued run finishes it first: killed after 30 s
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
 
 
 def test_an_outcome_only_violation_keeps_its_files_and_a_line_that_replays_it(tmp_path):
