@@ -26,12 +26,16 @@ class Geometry:
     front_m: Optional[float] = None
     rear_m: Optional[float] = None
     width_m: Optional[float] = None
+    # or the footprint as a polygon: [forward, left] corners in metres from the axle centre
+    outline_m: Optional[list[list[float]]] = None
     wheel_width_m: float = 0.15
 
     def validate(self):
         for key in ("wheel_separation_m", "wheel_radius_m", "gear_ratio"):
             if getattr(self, key) <= 0:
                 return key, "must be positive"
+        if self.outline_m is not None:
+            return self._validate_outline()
         if self.length_m is not None and (self.front_m is not None or self.rear_m is not None):
             return "length_m", "give length_m or front_m/rear_m, not both"
         if (self.front_m is None) != (self.rear_m is None):
@@ -44,21 +48,42 @@ class Geometry:
             return "width_m", "narrower than the wheel separation"
         return None
 
+    def _validate_outline(self):
+        if any(getattr(self, key) is not None for key in ("length_m", "front_m", "rear_m", "width_m")):
+            return "outline_m", "give outline_m or length_m/front_m/rear_m/width_m, not both"
+        if len(self.outline_m) < 3 or any(len(corner) != 2 for corner in self.outline_m):
+            return "outline_m", "must be at least three [forward, left] corners in metres"
+        from shapely.geometry import Polygon
+
+        polygon = Polygon(self.outline_m)
+        if not polygon.is_valid or polygon.area <= 0:
+            return "outline_m", "the corners must make a simple polygon (in order round it, no crossing edges)"
+        if self.width < self.wheel_separation_m:
+            return "outline_m", "narrower than the wheel separation"
+        return None
+
     @property
     def front(self) -> float:
         """Metres the footprint reaches ahead of the axle centre (a default that covers the wheels)."""
+        if self.outline_m is not None:
+            return max(forward for forward, _ in self.outline_m)
         if self.front_m is not None:
             return self.front_m
         return self.length_m / 2.0 if self.length_m is not None else self.wheel_radius_m + 0.2
 
     @property
     def rear(self) -> float:
+        if self.outline_m is not None:
+            return -min(forward for forward, _ in self.outline_m)
         if self.rear_m is not None:
             return self.rear_m
         return self.length_m / 2.0 if self.length_m is not None else self.wheel_radius_m + 0.2
 
     @property
     def width(self) -> float:
+        """Twice the footprint's reach to either side of the axle centre."""
+        if self.outline_m is not None:
+            return 2.0 * max(abs(left) for _, left in self.outline_m)
         return self.width_m if self.width_m is not None else self.wheel_separation_m + self.wheel_width_m
 
 

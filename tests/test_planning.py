@@ -261,3 +261,38 @@ def test_planning_imports_no_behaviour_fsm_driver_or_simulator():
                 continue
             for name in names:
                 assert not set(name.split(".")) & forbidden, f"planning/{path.name} imports {name}"
+
+
+BOOM = [[1.8, 0.2], [0.6, 0.2], [0.6, 0.7], [-0.6, 0.7], [-0.6, -0.7], [0.6, -0.7], [0.6, -0.2], [1.8, -0.2]]
+# a 1.2 × 1.4 m body with a 0.4 m wide boom reaching 1.8 m ahead of the axle
+
+
+def test_a_polygon_footprint_is_checked_as_drawn_not_as_its_bounding_box(tmp_path):
+    import dataclasses
+
+    from shapely.geometry import Polygon
+
+    from missionbot.config import Geometry
+    from missionbot.planning.footprint import Footprint
+
+    base = load_robot()
+    robot = dataclasses.replace(base, geometry=dataclasses.replace(base.geometry, length_m=None, front_m=None,
+                                                                   rear_m=None, width_m=None, outline_m=BOOM))
+    fp = Footprint.of(robot)
+    placed = fp.polygon(Pose(3.0, 1.0, math.pi / 2))
+    drawn = Polygon([(3.0 - left, 1.0 + forward) for forward, left in BOOM])  # rotated 90°
+    assert placed.symmetric_difference(drawn).area < 1e-9 and placed.area == pytest.approx(drawn.area)
+    assert fp.circumradius == pytest.approx(math.hypot(1.8, 0.2)) and fp.contains_axle
+    # a plot whose corner of the field only the boom's bounding box would reach
+    path = tmp_path / "corner.yaml"
+    path.write_text("name: corner\nboundary: [{x: -5, y: -5}, {x: 5, y: -5}, {x: 5, y: 5}, {x: -5, y: 5}]\n"
+                    "margin_m: 0.1\nwaypoints:\n  - {id: c, x: 3.4, y: 3.4, heading_deg: 45, tasks: [lower_chamber, measure, raise_chamber]}\n")
+    mission = load_mission(path)
+    assert not planner_for(mission, robot).problems()  # the boom points into the corner, clear of both edges
+    boxed = dataclasses.replace(base, geometry=dataclasses.replace(base.geometry, length_m=None, front_m=1.8,
+                                                                   rear_m=0.6, width_m=1.4))
+    assert planner_for(mission, boxed).problems()  # its bounding box would stand outside the field
+    for bad, why in (([[1.0, 0.5], [1.0, -0.5]], "at least three"), ([[1, 1], [-1, -1], [1, -1], [-1, 1]], "simple polygon")):
+        geometry = Geometry(1.2, 0.3, 20.0, outline_m=bad)
+        assert why in geometry.validate()[1]
+    assert "not both" in Geometry(1.2, 0.3, 20.0, front_m=1.0, rear_m=0.5, outline_m=BOOM).validate()[1]

@@ -20,12 +20,14 @@ class Footprint:
     wheel_width: float = 0.15
     chamber_forward: float = 0.0
     chamber_left: float = 0.0
+    outline: tuple = ()  # the polygon's (forward, left) corners, where the robot file gives one
 
     @classmethod
     def of(cls, robot) -> "Footprint":
         g, offset = robot.geometry, robot.chamber.offset_m
+        outline = tuple((float(f), float(lft)) for f, lft in g.outline_m) if g.outline_m else ()
         return cls(g.front, g.rear, g.width, g.wheel_separation_m, g.wheel_radius_m, g.wheel_width_m,
-                   float(offset[0]), float(offset[1]))
+                   float(offset[0]), float(offset[1]), outline)
 
     @property
     def half_width(self) -> float:
@@ -34,9 +36,20 @@ class Footprint:
     @property
     def circumradius(self) -> float:
         """The disc the footprint sweeps turning on the spot."""
+        if self.outline:
+            return max(math.hypot(f, lft) for f, lft in self.outline)
         return math.hypot(max(self.front, self.rear), self.half_width)
 
-    def _corners(self) -> np.ndarray:  # body frame, (4, 2)
+    @property
+    def contains_axle(self) -> bool:
+        """The axle centre lies inside the footprint (an axle point outside a field means the body is)."""
+        if self.outline:
+            return bool(shapely.contains_xy(shapely.Polygon(self.outline), 0.0, 0.0))
+        return self.front > 0 and self.rear > 0 and self.half_width > 0
+
+    def _corners(self) -> np.ndarray:  # body frame, (N, 2)
+        if self.outline:
+            return np.array(self.outline, dtype=float)
         h = self.half_width
         return np.array([[self.front, h], [-self.rear, h], [-self.rear, -h], [self.front, -h]])
 

@@ -195,5 +195,5 @@ class _FastTests:
             grown.append(g)
         half = f.wheel_separation / 2.0
         extent = math.hypot(f.wheel_radius, f.wheel_width / 2.0) * 1.001
-        return cls(boundary, eroded, ring, grown, f.front > 0 and f.rear > 0 and f.half_width > 0,
+        return cls(boundary, eroded, ring, grown, f.contains_axle,
                    (half, -half), extent, half + extent)
