@@ -150,3 +150,20 @@ def test_a_standalone_gps_skips_the_plot_it_has_no_room_for_and_measures_the_res
         assert any(t["to"] == "NextWaypoint" and "edge skipped" in t["cause"] for t in summary["transitions"])
     else:
         assert by_id["edge"]["measured"] and by_id["edge"]["skipped"] is None and not doubt_holds
+
+
+def test_with_no_room_it_asks_again_only_once_the_doubt_shrinks_or_the_robot_moves(tmp_path):
+    nav, runner = navigation(tmp_path)
+    asked = []
+    inline = nav.legs
+    nav.legs = SimpleNamespace(submit=lambda request: asked.append(request) or inline.submit(request), close=lambda: None)
+    pose = Pose(0.0, 0.0, 0.0)
+    search = nav.begin(0.0)
+    search.start(0.0, pose)
+    for k in range(10):  # 27 s standing still with the same doubt: one question
+        assert search.tick(3.0 * k, pose).status is Status.RUNNING
+    assert len(asked) == 1
+    search.tick(30.0, Pose(0.5, 0.0, 0.0))  # the estimate moved: asked again
+    runner.position_sigma = 0.9  # the doubt shrank (2.5 → 2.3 m): asked again
+    search.tick(33.0, Pose(0.5, 0.0, 0.0))
+    assert len(asked) == 3 and asked[-1].doubt_m == pytest.approx(2.3)

@@ -296,3 +296,32 @@ def test_a_polygon_footprint_is_checked_as_drawn_not_as_its_bounding_box(tmp_pat
         geometry = Geometry(1.2, 0.3, 20.0, outline_m=bad)
         assert why in geometry.validate()[1]
     assert "not both" in Geometry(1.2, 0.3, 20.0, front_m=1.0, rear_m=0.5, outline_m=BOOM).validate()[1]
+
+
+ALONG_THE_EDGE = """name: along-edge
+boundary: [{x: -5, y: -5}, {x: 25, y: -5}, {x: 25, y: 25}, {x: -5, y: 25}]
+keep_out: [[{x: 18.03, y: 1.29}, {x: 19.71, y: 1.29}, {x: 19.71, y: 2.12}, {x: 18.03, y: 2.12}], [{x: 9.97, y: 3.67}, {x: 11.54, y: 3.67}, {x: 11.54, y: 5.48}, {x: 9.97, y: 5.48}]]
+waypoints:
+  - {id: plot-1, x: 1.013, y: 21.610, heading_deg: 288.0, tasks: [lower_chamber, measure, raise_chamber]}
+  - {id: plot-2, x: 14.529, y: -3.842, heading_deg: 91.9, tasks: [lower_chamber, measure, raise_chamber]}
+"""  # campaigns/random.yaml run 171: plot-2's line runs 1.2 m from the south edge
+
+
+def test_a_plot_whose_line_hugs_the_edge_is_curved_into_where_a_staging_turn_would_sweep_the_margin(tmp_path, monkeypatch):
+    from missionbot.mission import compass_deg_to_yaw
+    from missionbot.planning.legs import LegPlanner
+
+    path = tmp_path / "edge.yaml"
+    path.write_text(ALONG_THE_EDGE)
+    mission, robot = load_mission(path), load_robot()
+    planner = planner_for(mission, robot)
+    start = planner.legs.goal_of(target_of(mission.waypoints[0]))
+    assert start.yaw == pytest.approx(compass_deg_to_yaw(288.0))
+    leg = planner.legs.plan(start, target_of(mission.waypoints[1]), exclude={"plot-1"})
+    assert leg is not None and leg.curve_in and leg.rollout.ok
+    assert planner.legs.fits(leg.rollout.poses, {"plot-1", "plot-2"}, grace=True)
+    end = leg.rollout.end
+    goal = planner.legs.goal_of(target_of(mission.waypoints[1]))
+    assert math.hypot(end.x - goal.x, end.y - goal.y) < 0.06
+    monkeypatch.setattr(LegPlanner, "_curving_in", lambda *a: iter(()))  # the staging turns alone
+    assert planner_for(mission, robot).legs.plan(start, target_of(mission.waypoints[1]), exclude={"plot-1"}) is None

@@ -22,8 +22,9 @@ class RobotControllers:
     def goal(self, pose: Pose, tolerance_m: float, tolerance_rad: float, speed: float, reverse: bool) -> Goal:
         return Goal(pose, tolerance_m, tolerance_rad, speed, reverse)
 
-    def approach(self, goal: Goal, vias: tuple[Via, ...] = (), final_yaw: float | None = None) -> PlannedApproach:
-        return PlannedApproach(goal, self.limits, self.approach_cfg, vias, final_yaw)
+    def approach(self, goal: Goal, vias: tuple[Via, ...] = (), final_yaw: float | None = None,
+                 curve_in: bool = False) -> PlannedApproach:
+        return PlannedApproach(goal, self.limits, self.approach_cfg, vias, final_yaw, curve_in=curve_in)
 
     def park(self, goal: Goal) -> PrecisionPark:
         return PrecisionPark(goal, self.limits, self.park_cfg)

@@ -29,9 +29,10 @@ class LineConfig:
 
 class PlannedApproach:
     def __init__(self, goal: Goal, limits: MotionLimits, cfg: ApproachConfig = ApproachConfig(),
-                 vias: tuple[Via, ...] = (), final_yaw: float | None = None, line: LineConfig = LineConfig()):
+                 vias: tuple[Via, ...] = (), final_yaw: float | None = None, line: LineConfig = LineConfig(),
+                 curve_in: bool = False):
         self.goal, self.limits, self.cfg, self.line = goal, limits, cfg, line
-        self.vias, self.final_yaw = tuple(vias), final_yaw
+        self.vias, self.final_yaw, self.curve_in = tuple(vias), final_yaw, curve_in
         self.graceful = GracefulApproach(goal, limits, cfg) if not self.vias else None
         self.previous = DriveCommand.stop()
         self.index, self.phase = 0, "turn"
@@ -58,6 +59,12 @@ class PlannedApproach:
         if now - self._start_t > self.cfg.timeout_s:
             return self._out(Status.FAILURE, DriveCommand.stop(), dt)
         if self.index >= len(self.vias):
+            if self.curve_in:  # from the last via on, the Park & Kuipers law
+                self.graceful = GracefulApproach(self.goal, self.limits, self.cfg)
+                self.graceful.start(now, pose, self.previous)
+                out = self.graceful.tick(now, pose)
+                self.previous = self.graceful.previous
+                return out
             if self.final_yaw is None or self._turned(pose, self.final_yaw):
                 if abs(self.previous.v) > 1e-3 or abs(self.previous.omega) > 1e-3:
                     return self._out(Status.RUNNING, DriveCommand.stop(), dt)

@@ -28,7 +28,8 @@ from .holds import AtDeadline, Hold, HoldKind, Resolution
 
 logger = logging.getLogger(__name__)
 
-RETRY_S = 3.0  # while there is no room: asked again this often, with the radius of then
+RETRY_S = 3.0  # while there is no room: asked again this often, with the radius of then ...
+MOVED_M = 0.25  # ... once the radius has shrunk or the estimate moved this far
 PLANNING_DEADLINE_S = 20.0  # an answer not back by then: no leg (the approach's failure rule decides)
 DOUBT_STEP_M = 0.1  # one leg planner per this much doubt (rounded up)
 SMALL_DOUBT_M = 0.05  # below this the bare margins
@@ -160,6 +161,7 @@ class LegSearch:
         self.hold: Hold | None = None
         self.reason = ""
         self.doubt_m = 0.0
+        self._no_room_at: tuple[float, float, float] | None = None  # (doubt, x, y) of the last "no room"
 
     def start(self, now: float, pose: Pose) -> None:
         """The first ask is the first tick's: the executive hands the runner the estimate's σ then."""
@@ -176,8 +178,15 @@ class LegSearch:
         if self.hold is not None:
             self.hold.resolve(now, resolution)
 
+    def _worth_asking(self, pose: Pose) -> bool:
+        """No room last time: the same answer until the doubt shrinks or the robot has moved."""
+        if self._no_room_at is None:
+            return True
+        doubt, x, y = self._no_room_at
+        return doubt_of(self.sigma_of()) < doubt - 1e-9 or math.hypot(pose.x - x, pose.y - y) > MOVED_M
+
     def tick(self, now: float, pose: Pose) -> Output:
-        if self.future is None and now - self.asked_t >= RETRY_S:
+        if self.future is None and now - self.asked_t >= RETRY_S and self._worth_asking(pose):
             self._ask(now, pose)
         if self.future is not None:
             if not self.future.done():
@@ -202,6 +211,7 @@ class LegSearch:
                 self.reason = f"no leg to {self.target.id} fits in the free space"
                 return self._fail(now, Found.NO_LEG)
             self._no_room(now, answer.doubt_m)
+            self._no_room_at = (answer.doubt_m, pose.x, pose.y)
         if self.hold is not None and now >= self.hold.deadline_t and not self.hold.deadline_passed:
             self.hold.deadline_passed = True
             if self.at_deadline is AtDeadline.WAIT:

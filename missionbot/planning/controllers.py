@@ -25,8 +25,9 @@ class Controllers(Protocol):
     def goal(self, pose: Pose, tolerance_m: float, tolerance_rad: float, speed: float, reverse: bool):
         """A goal as the controllers take it (opaque to planning)."""
 
-    def approach(self, goal, vias: tuple[Via, ...] = (), final_yaw: float | None = None):
-        """The approach behaviour (start / tick → Output): Park & Kuipers, or along ``vias``."""
+    def approach(self, goal, vias: tuple[Via, ...] = (), final_yaw: float | None = None, curve_in: bool = False):
+        """The approach behaviour (start / tick → Output): Park & Kuipers, or along ``vias`` (then
+        turning to ``final_yaw``, or with ``curve_in`` the Park & Kuipers curve to the goal)."""
 
     def park(self, goal):
         """The precision park behaviour; its ``staging_planner`` may be set to cap the staging."""

@@ -22,6 +22,8 @@ logger = logging.getLogger(__name__)
 STAGING_CHOICES_M = (2.0, 1.5, 1.0, 0.7, 0.5, 0.35)  # staging distances tried, capped to the configured one ×2
 SWEEP_PAD_M = 0.04  # the footprint moves up to this between two checked control steps
 GRACE_CLOSER_M = 0.05  # leaving grown margins, the footprint may come this much closer to anything (control wander)
+CURVE_IN_BACK_M = (3.0, 5.0)  # open points to curve in from: this far behind the plot along its line ...
+CURVE_IN_SIDE_M = (0.0, 2.0, -2.0, 3.5, -3.5)  # ... and this far to its side
 GRAPH_SLACK_M = SWEEP_PAD_M + 0.06  # graph vertices this much further in: the pad, and the line's small wander
 
 
@@ -45,6 +47,7 @@ class Leg:
     vias: tuple = ()  # controllers.Via
     final_yaw: float | None = None
     staging_m: float | None = None
+    curve_in: bool = False  # after the vias, the Park & Kuipers curve onto the plot's line (no staging turn)
     rollout: Rollout | None = None
     clearance: dict = field(default_factory=dict)
     tried: int = 0
@@ -150,7 +153,7 @@ class LegPlanner:
                                      leg.reverse)
 
     def approach_behaviour(self, leg: Leg, target: Target):
-        return self.controllers.approach(self._goal(leg, target), leg.vias, leg.final_yaw)
+        return self.controllers.approach(self._goal(leg, target), leg.vias, leg.final_yaw, leg.curve_in)
 
     def park_behaviour(self, leg: Leg, target: Target, exclude):
         park = self.controllers.park(self._goal(leg, target))
@@ -243,3 +246,21 @@ class LegPlanner:
                             yield Leg(target.id, "path", reverse,
                                       (Via(bx, by, reverse=True),) + tuple(Via(x, y) for x, y in rest[1:]),
                                       goal.yaw, d)
+        yield from self._curving_in(start, target, goal, exclude)
+
+    def _curving_in(self, start: Pose, target: Target, goal: Pose, exclude):
+        """Where the plot's line hugs an edge or a keep-out, a turn on the spot onto it (at the staging
+        pose) sweeps over the margin: the graph to an open point behind the plot (room to turn there),
+        then the Park & Kuipers curve onto the line."""
+        radius = self.footprint.circumradius + GRAPH_SLACK_M
+        graph, check, region = self.graph(exclude, radius), self.link_check(exclude, radius), self.region(exclude)
+        direction = -1.0 if target.reverse else 1.0
+        c, s = direction * math.cos(goal.yaw), direction * math.sin(goal.yaw)
+        for back in CURVE_IN_BACK_M:
+            for side in CURVE_IN_SIDE_M:
+                wx, wy = goal.x - back * c - side * s, goal.y - back * s + side * c
+                if not region.covers(shapely.Point(wx, wy).buffer(radius, quad_segs=4)):
+                    continue
+                path = graph.path((start.x, start.y), (wx, wy), check)
+                if path is not None:
+                    yield Leg(target.id, "path", target.reverse, tuple(Via(x, y) for x, y in path[1:]), curve_in=True)
