@@ -20,7 +20,7 @@ from .drivers.gamepad import Gamepad
 from .fsm.executive import Executive, ExecutiveInputs
 from .fsm.mission_runner import MissionRunner
 from .mission import Mission
-from .realtime import start_background_worker
+from .realtime import BACKGROUND_START_S, start_background_worker
 from .record.journal import Journal
 from .record.viewer import VIEWER_PORT
 from .scenario import Scenario
@@ -84,6 +84,12 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     # in real time they run in a worker process (a thread would hold the GIL against the tick),
     # spawned and its imports done before the drive is brought up
     background = start_background_worker() if uses_wall_clock(robot, opts.can_spec, opts.realtime) else None
+    legs_worker = None
+    if background is not None:  # its planners built there before the drive comes up (else the tick plans)
+        from .fsm.leg_search import ProcessLegs
+
+        legs_worker = ProcessLegs(mission, robot, background)
+        legs_worker.wait_ready(BACKGROUND_START_S)
     try:
         session = open_session(robot, opts.can_spec, realtime=opts.realtime, seed=opts.seed, can_log=opts.can_log,
                                scenario=scenario, sensors=True, frame=mission.frame, gps_device=opts.gps_device,
@@ -119,10 +125,8 @@ def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     executive.accept_gps_hook = localiser.ekf.accept_gps_solution
     runner.radius95_of = localiser.ekf.radius95
     runner.flux_pool = opts.flux_pool or (background if gas is not None else None)
-    if background is not None:  # a leg's planning too, in the same worker
-        from .fsm.leg_search import ProcessLegs
-
-        runner.nav.legs = ProcessLegs(mission, robot, background)
+    if legs_worker is not None:  # a leg's planning too, in the same worker (the tick's planners its fallback)
+        legs_worker.fallback, runner.nav.legs = runner.nav.legs, legs_worker
     runner.settle_resolution_of = localiser.ekf.settle_resolution
     recorder = None
     if opts.record:

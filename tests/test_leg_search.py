@@ -167,3 +167,48 @@ def test_with_no_room_it_asks_again_only_once_the_doubt_shrinks_or_the_robot_mov
     runner.position_sigma = 0.9  # the doubt shrank (2.5 → 2.3 m): asked again
     search.tick(33.0, Pose(0.5, 0.0, 0.0))
     assert len(asked) == 3 and asked[-1].doubt_m == pytest.approx(2.3)
+
+
+def test_leaving_grown_margins_the_robot_only_moves_off_what_it_starts_on(tmp_path):
+    import numpy as np
+
+    from missionbot.fsm.leg_search import DoubtPlanners
+
+    path = tmp_path / "two.yaml"
+    path.write_text("name: two\nwaypoints:\n"
+                    "  - {id: a, x: -6.0, y: 0.0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}\n"
+                    "  - {id: b, x: 3.0, y: 0.0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}\n")
+    legs = DoubtPlanners(load_mission(path), load_robot()).at(1.0)
+    away = np.array([[2.0 - 0.1 * k, 0.0, 0.0] for k in range(40)])  # backing off plot b's disc, then clear
+    deeper = np.vstack([away[:1], [[2.1, 0.0, 0.0], [2.2, 0.0, 0.0]], away])  # first further onto it
+    assert legs.fits(away, {"a"}, grace=True)
+    assert not legs.fits(deeper, {"a"}, grace=True)
+
+
+def test_a_pause_does_not_give_a_doubt_hold_a_fresh_deadline(tmp_path):
+    nav, _ = navigation(tmp_path, better_fix_wait_s=10.0)
+    pose = Pose(0.0, 0.0, 0.0)
+    search = nav.begin(0.0)
+    search.start(0.0, pose)
+    search.tick(0.0, pose)
+    nav.stop_search(6.0)  # a pause at 6 s (localisation unhealthy for a moment, an override)
+    search = nav.begin(8.0)  # resumed
+    search.start(8.0, pose)
+    assert search.tick(8.0, pose).status is Status.RUNNING and nav.hold.deadline_t == pytest.approx(10.0)
+    assert search.tick(10.0, pose).status is Status.FAILURE and search.failure is Found.NO_ROOM
+
+
+def test_a_dead_planning_worker_is_given_up_and_the_tick_plans_instead(tmp_path):
+    nav, runner = navigation(tmp_path)
+    runner.position_sigma = 0.02
+    legs = ProcessLegs(runner.mission, runner.robot, fallback=nav.legs)
+    try:
+        assert legs.wait_ready(60.0)
+        legs.pool.shutdown(wait=True)  # the worker is gone (a crash, an OOM kill)
+        nav.legs = legs
+        search = nav.begin(0.0)
+        search.start(0.0, Pose(0.0, 0.0, 0.0))
+        assert search.tick(0.0, Pose(0.0, 0.0, 0.0)).status is Status.SUCCESS  # answered in the tick
+        assert legs.broken
+    finally:
+        legs.close()

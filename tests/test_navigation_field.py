@@ -53,7 +53,7 @@ def test_an_estimate_eating_the_margin_replans_a_bounded_number_of_times(tmp_pat
     edge = Pose(11.0, 0.0, 0.0)  # the front 0.1 m from the boundary: half the 0.3 m margin is gone
     assert nav.drifting(2.0, edge)
     assert not nav.drifting(2.5, edge)  # not again at once
-    replans = 1 + sum(nav.drifting(5.0 + 3.0 * k, edge) for k in range(10))
+    replans = 1 + sum(bool(nav.drifting(5.0 + 3.0 * k, edge)) for k in range(10))
     assert replans == MAX_REPLANS
 
 

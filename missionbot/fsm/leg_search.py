@@ -129,16 +129,43 @@ def _worker_answer(request: LegRequest) -> LegAnswer:
 class ProcessLegs:
     """Real time: answered in a worker process (a thread would hold the GIL against the tick) below
     the tick's priority, the mission's planners built there once. ``pool``: the run's worker (one
-    process, so the planners are built before any question reaches it), else one of its own."""
+    process, so the planners are built before any question reaches it), else one of its own. A
+    worker that broke, failed to build its planners or let a question pass its deadline is given
+    up: ``fallback`` (the tick's own planners) answers from then on."""
 
-    def __init__(self, mission, robot, pool=None):
+    def __init__(self, mission, robot, pool=None, fallback=None):
         self.owned = pool is None
         self.pool = pool or concurrent.futures.ProcessPoolExecutor(
             1, mp_context=multiprocessing.get_context("spawn"), initializer=background_worker)
-        self.pool.submit(_worker_start, mission, robot)
+        self.fallback = fallback
+        self.broken = False
+        self.ready = self.pool.submit(_worker_start, mission, robot)
+
+    def wait_ready(self, timeout_s: float) -> bool:
+        """Until the worker has its planners (before the drive comes up); False: given up."""
+        try:
+            self.ready.result(timeout=timeout_s)
+            return True
+        except Exception as exc:
+            self.give_up(f"its planners were not built: {exc!r}")
+            return False
+
+    def give_up(self, why: str) -> None:
+        if not self.broken:
+            logger.warning("leg planning worker given up (%s): legs are planned in the tick from now on", why)
+        self.broken = True
 
     def submit(self, request: LegRequest) -> concurrent.futures.Future:
-        return self.pool.submit(_worker_answer, request)
+        if not self.broken:
+            try:
+                return self.pool.submit(_worker_answer, request)
+            except Exception as exc:  # BrokenProcessPool, or the pool shut down
+                self.give_up(repr(exc))
+        if self.fallback is not None:
+            return self.fallback.submit(request)
+        future: concurrent.futures.Future = concurrent.futures.Future()
+        future.set_exception(RuntimeError("no leg planner: the worker was given up"))
+        return future
 
     def close(self) -> None:
         if self.owned:
@@ -150,8 +177,9 @@ class LegSearch:
     found. SUCCESS: ``answer`` holds the leg. FAILURE: ``failure`` says why (no leg at all, or no
     room for the doubt when the hold's deadline passed with ``skip`` or ``abort``)."""
 
-    def __init__(self, target, exclude: frozenset, legs, sigma_of, config):
+    def __init__(self, target, exclude: frozenset, legs, sigma_of, config, hold_since: float | None = None):
         self.target, self.exclude, self.legs, self.sigma_of = target, exclude, legs, sigma_of
+        self.hold_since = hold_since  # an earlier search for this plot held from then: its deadline stands
         self.wait_s = config.better_fix_wait_s
         self.at_deadline = AtDeadline(config.without_better_fix)
         self.future = None
@@ -192,6 +220,7 @@ class LegSearch:
             if not self.future.done():
                 if now - self.asked_t > PLANNING_DEADLINE_S:
                     self.reason = f"planning a leg to {self.target.id} took over {PLANNING_DEADLINE_S:.0f} s"
+                    self._give_up_worker(self.reason)
                     return self._fail(now, Found.NO_LEG)
                 return Output(Status.RUNNING, DriveCommand.stop(), "planning")
             try:
@@ -200,6 +229,7 @@ class LegSearch:
                 logger.error("planning a leg to %s failed: %s", self.target.id, exc)
                 self.reason = f"planning a leg to {self.target.id} failed: {exc}"
                 self.future = None
+                self._give_up_worker(self.reason)
                 return self._fail(now, Found.NO_LEG)
             self.future = None
             if answer.found is Found.LEG:
@@ -221,12 +251,18 @@ class LegSearch:
                 return self._fail(now, Found.NO_ROOM)
         return Output(Status.RUNNING, DriveCommand.stop(), "waiting for a better fix")
 
+    def _give_up_worker(self, why: str) -> None:
+        """A stuck or dead worker: the next search (the failure rule's retry) plans in the tick."""
+        if hasattr(self.legs, "give_up"):
+            self.legs.give_up(why)
+
     def _no_room(self, now: float, doubt_m: float) -> None:
         self.doubt_m = doubt_m
         self.reason = (f"the estimate's 95 % radius ({doubt_m:.1f} m) leaves no leg to {self.target.id} "
                        "inside the margins: waiting for a better fix")
         if self.hold is None:
-            self.hold = Hold(HoldKind.DOUBT, self.reason, now, now + self.wait_s, self.at_deadline)
+            start = self.hold_since if self.hold_since is not None else now
+            self.hold = Hold(HoldKind.DOUBT, self.reason, start, start + self.wait_s, self.at_deadline)
             logger.info("%s (deadline in %.0f s, then %s)", self.reason, self.wait_s, self.at_deadline.value)
         else:
             self.hold.reason = self.reason

@@ -91,6 +91,7 @@ class MissionRunner:
         self.flux_pool = None  # an executor for the flux fits off the tick (real-time runs); None: fitted in the tick
         self.pending_flux = None  # a measurement ended, its flux being fitted (measurement_close.PendingFlux)
         self.nav = Navigation(self, planner)  # the planned legs (planning.plan.MissionPlanner), or none
+        self.left_from: str | None = None  # the plot the robot stands at, driven there in this run
         if progress is not None:
             self._restore(progress)
 
@@ -256,8 +257,9 @@ class MissionRunner:
                 self._pending_start = False
             if isinstance(self.behaviour, PrecisionPark):
                 self.behaviour.trusted = self.localisation_consistent
-            if self.nav.drifting(now, pose):  # toward the margin: a new leg from here, no fault
-                self._fire("retry", m.NAVIGATE, f"replanned toward {self.waypoint.id}: near the margin")
+            drift = self.nav.drifting(now, pose)
+            if drift:  # toward the margin, or a grown doubt: a new leg from here, no fault
+                self._fire("retry", m.NAVIGATE, f"replanned toward {self.waypoint.id}: {drift}")
                 self._begin_navigate(now, pose)
                 if not self.in_motion_phase or self.behaviour is None:
                     return DriveCommand.stop()
@@ -347,6 +349,7 @@ class MissionRunner:
             return
         wp, result = self.waypoint, self.results[self.index]
         result.arrived, result.time_s, result.attempts = True, now, self.attempt + 1
+        self.left_from = wp.id
         true = self.truth() if self.truth is not None else None
         result.take_parking(wp, self._goal().pose, chamber_at(self.robot, pose), pose,
                             true, None if true is None else chamber_at(self.robot, true))
@@ -368,13 +371,18 @@ class MissionRunner:
                                             + ("" if planned else ": no leg fitted"))
             self._begin_navigate(now, pose)
         elif wp.on_exhausted == "skip":
+            if planned:  # it drove there and failed to park: it leaves from near that plot
+                self.left_from = wp.id
             self._fire("skip", m.NEXT, f"{wp.id} skipped after {self.attempt + 1} attempts")
         else:
             self._fire("abort", m.ABORTED, f"{wp.id} not reached after {self.attempt + 1} attempts")
 
     def last_parked_id(self) -> str | None:
-        """The plot the robot last parked on before the current one (a skipped plot is never
-        parked on: the robot leaves from the one before it)."""
+        """The plot the robot leaves from: the one it last parked on, or whose attempts ran out
+        near it; a plot skipped for the doubt was never driven to (the robot leaves from the one
+        before). A resumed run: the last one its earlier runs reached."""
+        if self.left_from is not None:
+            return self.left_from
         wps = self.mission.waypoints
         for j in range(min(self.index, len(wps)) - 1, -1, -1):
             if self.results[j].arrived:

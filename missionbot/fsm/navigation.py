@@ -44,6 +44,7 @@ class Navigation:
         self.legs = InlineLegs(self.doubt) if planner is not None else None  # run.py: a worker process in real time
         self._active = planner.legs if planner is not None else None
         self.search: LegSearch | None = None
+        self._doubt_since: dict[str, float] = {}  # plot id → when its first doubt hold began
         self._edge_memo = None
         self.driven_legs: list = []  # (waypoint id, the planned poses) of each leg begun, for the recording
 
@@ -70,11 +71,16 @@ class Navigation:
         self.leg = None
         self.stop_search(now)
         self.search = LegSearch(self._target, frozenset(self._exclude()) | {wp.id}, self.legs,
-                                lambda: getattr(r, "position_sigma", None), r.robot.localisation)
+                                lambda: getattr(r, "position_sigma", None), r.robot.localisation,
+                                hold_since=self._doubt_since.get(wp.id))
         return self.search
 
     def stop_search(self, now: float) -> None:
+        """A pause or a new search ends this one; a doubt hold's start is kept for the plot (a
+        pause does not give it a fresh deadline)."""
         if self.search is not None:
+            if self.search.hold is not None and self.search.answer is None:
+                self._doubt_since.setdefault(self.search.target.id, self.search.hold.start_t)
             self.search.stop(now)
 
     def approach(self):
@@ -117,22 +123,23 @@ class Navigation:
         scale = cap / abs(command.v)
         return DriveCommand(command.v * scale, command.omega * scale)
 
-    def drifting(self, now: float, pose: Pose) -> bool:
-        """Replan from here (a bounded number of times): the estimated footprint has eaten half the
-        margin, or the 95 % radius grew well past the one the leg was planned with."""
+    def drifting(self, now: float, pose: Pose) -> str | None:
+        """Why to replan from here, or None: the 95 % radius grew well past the one the leg was
+        planned with, or the estimated footprint has eaten half the bare margin (a bounded number
+        of times)."""
         if self.planner is None or self.leg is None or now - self._replan_t < REPLAN_GAP_S:
-            return False
+            return None
         doubt = doubt_of(getattr(self.runner, "position_sigma", None))
         if doubt > self.leg_doubt + DOUBT_REPLAN_M:  # each such replan raises leg_doubt: bounded
             self._replan_t = now
             logger.info("95 %% radius %.1f m, the leg was planned for %.1f m: replanning", doubt, self.leg_doubt)
-            return True
+            return f"the 95 % radius grew to {doubt:.1f} m"
         if not self.planner.field.bounded or self.replans >= MAX_REPLANS:
-            return False
+            return None
         edge = self._edge(pose)
-        if edge >= 0.5 * self._active.field.margin:
-            return False
+        if edge >= 0.5 * self.planner.field.margin:  # the bare margin: a grown one is the plan's caution
+            return None
         self.replans += 1
         self._replan_t = now
         logger.info("estimate %.2f m from the boundary: replanning (%d)", edge, self.replans)
-        return True
+        return "near the margin"

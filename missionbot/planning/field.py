@@ -80,17 +80,17 @@ class Field:
             self._regions[key] = region
         return self._regions[key]
 
-    def obstacles(self, exclude=frozenset()):
-        """Everything the footprint keeps off on a leg between ``exclude``: the boundary's line,
-        the keep-outs and the other plots' discs."""
+    def obstacles(self, exclude=frozenset()) -> list:
+        """Everything the footprint keeps off on a leg between ``exclude``, one by one: the boundary's
+        line, each keep-out and each other plot's disc."""
         key = self.opened(exclude)
         if key not in self._obstacles:
-            parts = [self.boundary.exterior] if self.bounded else []
-            merged = shapely.union_all(parts + self.keep_outs + self.discs(key))
-            shapely.prepare(merged)
+            parts = ([self.boundary.exterior] if self.bounded else []) + self.keep_outs + self.discs(key)
+            for part in parts:
+                shapely.prepare(part)
             if len(self._obstacles) > 32:
                 self._obstacles.clear()
-            self._obstacles[key] = merged
+            self._obstacles[key] = parts
         return self._obstacles[key]
 
     def discs(self, exclude=frozenset()):

@@ -22,6 +22,7 @@ logger = logging.getLogger(__name__)
 STAGING_CHOICES_M = (2.0, 1.5, 1.0, 0.7, 0.5, 0.35)  # staging distances tried, capped to the configured one ×2
 SWEEP_PAD_M = 0.04  # the footprint moves up to this between two checked control steps
 GRACE_CLOSER_M = 0.05  # leaving grown margins, the footprint may come this much closer to anything (control wander)
+GRACE_OVERLAP_M2 = 0.01  # ... and its overlap with what it starts on may grow this much
 CURVE_IN_BACK_M = (3.0, 5.0)  # open points to curve in from: this far behind the plot along its line ...
 CURVE_IN_SIDE_M = (0.0, 2.0, -2.0, 3.5, -3.5)  # ... and this far to its side
 GRAPH_SLACK_M = SWEEP_PAD_M + 0.06  # graph vertices this much further in: the pad, and the line's small wander
@@ -102,9 +103,18 @@ class LegPlanner:
         if bare is None:
             return True
         # margins grown by the estimate's doubt: where the robot may truly stand is uncertain, so on
-        # its way out it never comes closer to anything (boundary, keep-out, other plot) than it starts
-        clear = shapely.distance(bare.obstacles(exclude), prefix)
-        return bool(np.all(clear >= clear[0] - GRACE_CLOSER_M))
+        # its way out it comes closer to nothing (boundary, each keep-out, each other plot) than it
+        # starts, and over one it starts on it only ever leaves it
+        for part in bare.obstacles(exclude):
+            clear = shapely.distance(part, prefix)
+            if clear[0] > 0.0:
+                if np.any(clear < clear[0] - GRACE_CLOSER_M):
+                    return False
+            elif part.geom_type == "Polygon":
+                over = shapely.area(shapely.intersection(part, prefix))
+                if np.any(over > over[0] + GRACE_OVERLAP_M2):
+                    return False
+        return True
 
     def graph(self, exclude, radius: float) -> VisibilityGraph:
         """One graph per radius, in the space with every plot's disc closed (its edges hold on every leg)."""

@@ -72,13 +72,18 @@ class FootprintChecker:
         for polygon in self.keep_outs:
             radius = min(radius, float(shapely.distance(polygon, point)) - R)
         near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
-        reach = min(R, fast.wheel_reach)
+        reach = fast.wheel_reach  # only the wheels count against plot discs
         for pid, px, py in self.plots:
             if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed):
                 continue
             radius = min(radius, math.hypot(px - x, py - y) - self.clearance_m - reach)
         radius -= FAST_MARGIN_M
         return (x, y, radius, allowed) if radius > 0.0 else None
+
+    def _wheel_reach(self) -> float:
+        """The farthest wheel point from the axle centre (an outline need not cover the wheels)."""
+        f = self.footprint
+        return math.hypot(f.wheel_radius, f.wheel_separation / 2.0 + f.wheel_width / 2.0)
 
     def _found_fast(self, now: float, x: float, y: float, yaw: float, allowed: frozenset) -> dict:
         """The polygons built only where a conservative disc test cannot decide."""
@@ -104,7 +109,7 @@ class FootprintChecker:
         c, s = math.cos(yaw), math.sin(yaw)
         near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed] if allowed else ()
         for pid, px, py in self.plots:
-            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self._wheel_reach():
                 continue
             nearest = min(math.hypot(px - (x - s * cy), py - (y + c * cy)) for cy in fast.wheel_offsets)
             if nearest - fast.wheel_extent > self.clearance_m + FAST_MARGIN_M:
@@ -129,7 +134,7 @@ class FootprintChecker:
         wheels = self.footprint.wheel_polygons(pose)[0]
         near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
         for pid, px, py in self.plots:
-            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.circumradius:
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self._wheel_reach():
                 continue
             d = float(min(shapely.distance(Point(px, py), wheels)))
             if d < self.clearance_m:
