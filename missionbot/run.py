@@ -73,12 +73,13 @@ def _stop_background(pool) -> None:
 def run_mission(mission: Mission, robot: RobotConfig, opts: RunOptions) -> dict:
     scenario = opts.scenario or Scenario()
     from .behaviors.controllers import planner_for
-    from .planning.plan import ordered, refuse_unreachable
+    from .planning.plan import ordered, refuse_unplanned, refuse_unreachable
 
     planner = refuse_unreachable(mission, planner_for(mission, robot))  # an unreachable plot: refused before anything moves
+    as_filed = mission
     mission, _ = ordered(mission, planner, scenario.start.pose)
     planner.mission = mission
-    plan = planner.plan(scenario.start.pose, list(range(len(mission.waypoints))))
+    plan = refuse_unplanned(as_filed, planner.plan(scenario.start.pose, list(range(len(mission.waypoints)))))
     plan_json = plan.as_json()  # once: the summary is written at every phase change
     # a flux's fits and a leg's planning take longer than the controllers' watch on our heartbeat:
     # in real time they run in a worker process (a thread would hold the GIL against the tick),

@@ -325,3 +325,40 @@ def test_a_plot_whose_line_hugs_the_edge_is_curved_into_where_a_staging_turn_wou
     assert math.hypot(end.x - goal.x, end.y - goal.y) < 0.06
     monkeypatch.setattr(LegPlanner, "_curving_in", lambda *a: iter(()))  # the staging turns alone
     assert planner_for(mission, robot).legs.plan(start, target_of(mission.waypoints[1]), exclude={"plot-1"}) is None
+
+
+CORNER_SLOT = """name: corner
+boundary: [{x: -5, y: -5}, {x: 25, y: -5}, {x: 25, y: 25}, {x: -5, y: 25}]
+waypoints:
+  - {id: open, x: 10.0, y: 10.0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}
+  - {id: corner, x: -3.950, y: -3.532, heading_deg: 359.6, tasks: [lower_chamber, measure, raise_chamber]}
+"""  # the corner plot can be parked on from its own line, but nothing reaches that line
+
+
+def test_run_refuses_a_mission_whose_plan_from_the_start_has_a_leg_that_fits_nowhere(tmp_path, capsys):
+    path = tmp_path / "corner.yaml"
+    path.write_text(CORNER_SLOT)
+    code = main(["run", str(path), "--no-record", "--db", str(tmp_path / "j.db")])
+    err = capsys.readouterr().err
+    assert code == 2 and f"{path}:5: waypoints[1]: corner: no leg from open fits" in err
+    assert not (tmp_path / "j.db").exists()  # refused before anything moved
+
+
+def test_random_campaign_missions_are_drawn_again_until_every_leg_from_the_start_fits():
+    import random
+
+    from missionbot.campaign.execute import streams
+    from missionbot.campaign.spec import RandomPlots, random_plots_yaml
+
+    cfg = RandomPlots(n=3, measure_s=30, boundary=[{"x": -5, "y": -5}, {"x": 25, "y": -5}, {"x": 25, "y": 25},
+                                                    {"x": -5, "y": 25}])
+    text = random_plots_yaml(cfg, random.Random(streams(389)[0]), "random-389")  # campaigns/random.yaml run 389
+    assert "x: -3.950, y: -3.532" not in text  # its first draw: a corner slot no leg reaches
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "m.yaml"
+        path.write_text(text)
+        mission = load_mission(path)
+        assert len(mission.waypoints) == 3
+        assert not planner_for(mission, load_robot()).plan(Pose(0.0, 0.0, 0.0)).problems

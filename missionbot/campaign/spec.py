@@ -123,6 +123,7 @@ def load_campaign(path: str | Path) -> CampaignSpec:
 
 SCENARIO_RANGES = {"slip": (0.0, 0.49), "compass_offset_deg": (-90.0, 90.0)}  # what the simulator accepts
 FIT_TRIALS = 5  # random_plots: every one of this many draws must place all n plots
+MISSION_TRIES = 10  # random_plots: draws until the plan from the start fits every leg
 
 
 def _check_runs(spec: CampaignSpec, data, path) -> None:
@@ -275,17 +276,20 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
                                   for cx, cy in ((x, y), (x + w, y + h))):
             keep_outs.append((x, y, w, h))
     planner = _plot_checker(cfg, poly, keep_outs)
-    plots = []
-    for _ in range(cfg.n * 200):
-        if len(plots) == cfg.n:
+    for _ in range(MISSION_TRIES):  # a mission whose plan from the start has a leg that fits nowhere: drawn again
+        plots = []
+        for _ in range(cfg.n * 200):
+            if len(plots) == cfg.n:
+                break
+            x, y = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
+            heading = rng.uniform(0, 360)  # facing any way, out of the field too
+            if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and math.hypot(x, y) >= 2.5 \
+                    and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots) \
+                    and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
+                            for kx, ky, w, h in keep_outs) and planner(x, y, heading):
+                plots.append((x, y, heading))
+        if planner.whole(plots):
             break
-        x, y = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
-        heading = rng.uniform(0, 360)  # facing any way, out of the field too
-        if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and math.hypot(x, y) >= 2.5 \
-                and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots) \
-                and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
-                        for kx, ky, w, h in keep_outs) and planner(x, y, heading):
-            plots.append((x, y, heading))
     lines = [f"name: {name}", f"defaults: {{speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, "
              f"measure_s: {cfg.measure_s}}}", "boundary: [" + ", ".join(f"{{x: {x}, y: {y}}}" for x, y in poly) + "]",
              "waypoints:"]
@@ -301,17 +305,28 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
 
 def _plot_checker(cfg: RandomPlots, poly, keep_outs):
     """plot_fits(x, y, heading_deg): the default robot can park there and approach it (the planner's check)."""
-    from ..mission import Mission, Waypoint, compass_deg_to_yaw
     from ..behaviors.controllers import planner_for
+    from ..mission import Mission, Task, Waypoint, compass_deg_to_yaw
+    from ..scenario import Scenario
 
     robot = load_robot()
     rects = tuple(((x, y), (x + w, y), (x + w, y + h), (x, y + h)) for x, y, w, h in keep_outs)
 
+    def waypoint(i: int, x: float, y: float, heading: float):
+        return Waypoint(f"plot-{i + 1}", x, y, compass_deg_to_yaw(heading), 1.0, 0.05, math.radians(2.0),
+                        (Task("lower_chamber"), Task("measure", 1.0), Task("raise_chamber")))
+
     def fits(x: float, y: float, heading: float) -> bool:
-        wp = Waypoint("p", x, y, compass_deg_to_yaw(heading), 1.0, 0.05, math.radians(2.0), ())
-        mission = Mission("check", "", (wp,), None, tuple(poly), keep_outs=rects)
+        mission = Mission("check", "", (waypoint(0, x, y, heading),), None, tuple(poly), keep_outs=rects)
         return not planner_for(mission, robot).problems()
 
+    def whole(plots) -> bool:
+        """Every leg of the plan from the start, in order, fits (as `run` asks)."""
+        mission = Mission("check", "", tuple(waypoint(i, *p) for i, p in enumerate(plots)), None, tuple(poly),
+                          keep_outs=rects)
+        return not planner_for(mission, robot).plan(Scenario().start.pose).problems
+
+    fits.whole = whole
     return fits
 
 

@@ -2,9 +2,10 @@
 the estimate's doubt leaves no room for one.
 
 A leg must fit with the margins grown by the localisation's 95 % radius: the boundary and the
-keep-outs keep ``margin_m`` + radius, the other plots' discs grow by the radius. When the leg fits
-with the bare margins but not with the doubt, driving it would put the true footprint where it may
-not be (a standalone GPS's 3 m radius against a 0.5 m plot clearance), so the robot stands still
+keep-outs keep ``margin_m`` + radius, the other plots' discs grow by the radius. When no leg fits
+with the doubt, driving one would put the true footprint where it may not be (a standalone GPS's
+3 m radius against a 0.5 m plot clearance), or the estimate itself is metres off (a standalone
+first fix that puts the robot against the boundary), so the robot stands still
 under a typed hold (``localisation_doubt``) and asks again every ``RETRY_S`` with the radius of
 then; at the hold's deadline the plot is skipped (or the mission ends, or the operator is called:
 ``localisation.without_better_fix``). Planning a leg takes 20–200 ms on a quiet machine (a fresh
@@ -37,7 +38,7 @@ SMALL_DOUBT_M = 0.05  # below this the bare margins
 
 class Found(str, enum.Enum):
     LEG = "leg"
-    NO_ROOM = "no_room"  # a leg fits the bare margins, none the margins grown by the doubt
+    NO_ROOM = "no_room"  # none fits the margins grown by the doubt (the estimate's own error may be why)
     NO_LEG = "no_leg"  # none fits at all (or planning did not answer in time)
 
 
@@ -54,6 +55,7 @@ class LegAnswer:
     found: Found
     leg: object | None  # planning.legs.Leg
     doubt_m: float  # the doubt the leg was planned with (rounded up)
+    bare_fits: bool = True  # NO_ROOM: a leg fits the bare margins (else none does from this estimate)
 
 
 def doubt_of(sigma: float | None) -> float:
@@ -93,9 +95,9 @@ class DoubtPlanners:
         leg = legs.plan(request.pose, request.target, exclude=request.exclude, quick=True)
         if leg is not None:
             return LegAnswer(Found.LEG, leg, request.doubt_m)
-        if request.doubt_m > 0.0 and self.bare.plan(request.pose, request.target, exclude=request.exclude,
-                                                    quick=True) is not None:
-            return LegAnswer(Found.NO_ROOM, None, request.doubt_m)
+        if request.doubt_m > 0.0:  # a doubtful estimate (a standalone first fix metres off) may be the cause
+            bare = self.bare.plan(request.pose, request.target, exclude=request.exclude, quick=True) is not None
+            return LegAnswer(Found.NO_ROOM, None, request.doubt_m, bare_fits=bare)
         return LegAnswer(Found.NO_LEG, None, request.doubt_m)
 
 
@@ -240,7 +242,7 @@ class LegSearch:
             if answer.found is Found.NO_LEG:
                 self.reason = f"no leg to {self.target.id} fits in the free space"
                 return self._fail(now, Found.NO_LEG)
-            self._no_room(now, answer.doubt_m)
+            self._no_room(now, answer.doubt_m, answer.bare_fits)
             self._no_room_at = (answer.doubt_m, pose.x, pose.y)
         if self.hold is not None and now >= self.hold.deadline_t and not self.hold.deadline_passed:
             self.hold.deadline_passed = True
@@ -256,10 +258,12 @@ class LegSearch:
         if hasattr(self.legs, "give_up"):
             self.legs.give_up(why)
 
-    def _no_room(self, now: float, doubt_m: float) -> None:
+    def _no_room(self, now: float, doubt_m: float, bare_fits: bool = True) -> None:
         self.doubt_m = doubt_m
         self.reason = (f"the estimate's 95 % radius ({doubt_m:.1f} m) leaves no leg to {self.target.id} "
-                       "inside the margins: waiting for a better fix")
+                       "inside the margins: waiting for a better fix" if bare_fits else
+                       f"no leg to {self.target.id} fits from the estimated pose, whose 95 % radius is "
+                       f"{doubt_m:.1f} m: waiting for a better fix")
         if self.hold is None:
             start = self.hold_since if self.hold_since is not None else now
             self.hold = Hold(HoldKind.DOUBT, self.reason, start, start + self.wait_s, self.at_deadline)

@@ -81,12 +81,13 @@ class Field:
         return self._regions[key]
 
     def obstacles(self, exclude=frozenset()) -> list:
-        """Everything the footprint keeps off on a leg between ``exclude``, one by one: the boundary's
-        line, each keep-out and each other plot's disc."""
+        """Everything the footprint keeps off on a leg between ``exclude``, one by one, each with
+        whether it is a plot's disc: the boundary's line, each keep-out, each other plot's disc."""
         key = self.opened(exclude)
         if key not in self._obstacles:
-            parts = ([self.boundary.exterior] if self.bounded else []) + self.keep_outs + self.discs(key)
-            for part in parts:
+            parts = [(p, False) for p in ([self.boundary.exterior] if self.bounded else []) + self.keep_outs]
+            parts += [(d, True) for d in self.discs(key)]
+            for part, _ in parts:
                 shapely.prepare(part)
             if len(self._obstacles) > 32:
                 self._obstacles.clear()

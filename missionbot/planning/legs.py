@@ -105,9 +105,14 @@ class LegPlanner:
         # margins grown by the estimate's doubt: where the robot may truly stand is uncertain, so on
         # its way out it comes closer to nothing (boundary, each keep-out, each other plot) than it
         # starts, and over one it starts on it only ever leaves it
-        for part in bare.obstacles(exclude):
+        doubt = self.field.margin - bare.margin
+        for part, is_disc in bare.obstacles(exclude):
+            near = doubt if is_disc else self.field.margin  # inside this, the grown margin is eaten
             clear = shapely.distance(part, prefix)
-            if clear[0] > 0.0:
+            if clear[0] >= near:  # not what it starts too close to: it keeps out of its grown margin
+                if np.any(clear < near - GRACE_CLOSER_M):
+                    return False
+            elif clear[0] > 0.0:
                 if np.any(clear < clear[0] - GRACE_CLOSER_M):
                     return False
             elif part.geom_type == "Polygon":

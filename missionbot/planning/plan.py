@@ -173,15 +173,27 @@ class MissionPlanner:
 
 def refuse_unreachable(mission, planner: MissionPlanner) -> MissionPlanner:
     """Raise ``file:line: waypoints[i]: why`` for the first plot that cannot be reached at all."""
+    _refuse(mission, planner.problems())
+    return planner
+
+
+def refuse_unplanned(mission, plan: Plan) -> Plan:
+    """Raise ``file:line: waypoints[i]: why`` for the first leg of the plan from the start that
+    fits nowhere (the run would stop there): refused before anything moves. ``mission``: as in its
+    file (the plan may have reordered it)."""
+    index = {wp.id: i for i, wp in reversed(list(enumerate(mission.waypoints)))}
+    _refuse(mission, [Problem(index.get(p.id, p.index), p.id, p.message) for p in plan.problems])
+    return plan
+
+
+def _refuse(mission, problems: list[Problem]) -> None:
     from ..yamlsource import ConfigError
 
-    problems = planner.problems()
     if problems:
         p = problems[0]
         where = f"waypoints[{p.index}]"
         more = f" (and {len(problems) - 1} more: {', '.join(q.id for q in problems[1:])})" if len(problems) > 1 else ""
         raise ConfigError(mission.source, mission.lines.get(where, 1), where, p.message + more)
-    return planner
 
 
 def ordered(mission, planner: MissionPlanner, start: Pose):
