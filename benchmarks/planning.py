@@ -9,6 +9,7 @@
 3. Planning time (order + every leg, each rolled out and checked) for 12, 50 and 200 plots.
 
     python benchmarks/planning.py [--runs 40] [--workers 2] [--order-missions 10] [--driven 3]
+    python benchmarks/planning.py --from-campaign DIR   # after: missionbot campaign campaigns/random.yaml --out DIR
 """
 from __future__ import annotations
 
@@ -152,8 +153,42 @@ def planning_time() -> None:
                   f"{len(plan.problems)} | {plan.length_m:.0f} |")
 
 
+def finished_campaign(folder: Path) -> None:
+    """The figures of a finished `missionbot campaign campaigns/random.yaml --out DIR` (all 1000
+    runs), from its per-run results: the truth violations, the share completed without an operator,
+    the parking errors and the plots measured and skipped per grade."""
+    import collections
+    import json
+
+    runs = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
+    print(f"## {folder}: {len(runs)} runs of campaigns/random.yaml, code {runs[0]['code_version'] if runs else '—'}")
+    print("outcomes:", dict(collections.Counter(r["outcome"] for r in runs)))
+    for kind in ("boundary", "keep_out", "plot_trampled", "misleading", "misplaced", "measured_twice", "one_wheel",
+                 "exception", "worker_lost"):
+        bad = [r for r in runs if any(v.startswith(kind + ":") for v in r["violations"])]
+        print(f"runs with {kind}: {len(bad)}" + (f" (seeds {[r['seed'] for r in bad][:12]})" if bad else ""))
+    free = [r for r in runs if not set(filter(None, (r["scenario"].get("faults") or "").split(","))) & LATCHING]
+    done = [r for r in free if r["outcome"] == "completed"]
+    print(f"completed without an operator: {len(done)}/{len(free)} ({100.0 * len(done) / max(1, len(free)):.1f} %) "
+          "of the runs whose faults need none")
+    for r in free:
+        if r["outcome"] != "completed":
+            print(f"  seed {r['seed']} ({r['scenario']['gps_model']}, faults {r['scenario'].get('faults') or '—'}): "
+                  f"{r['outcome']}; {'; '.join(v[:120] for v in r['violations'][:2])}")
+    print("| grade | runs | plots | measured | skipped (no room for the doubt) | parked | p50 cm | p95 cm | p99 cm |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for grade in ("rtk_fixed", "rtk_float", "dgps", "standalone"):
+        mine = [r for r in runs if r["scenario"].get("gps_model") == grade]
+        wps = [w for r in mine for w in r.get("waypoints") or []]
+        errors = [w["park_error_true_m"] * 100 for w in wps if w.get("park_error_true_m") is not None]
+        print(f"| {grade} | {len(mine)} | {len(wps)} | {sum(bool(w['measured']) for w in wps)} | "
+              f"{sum(bool(w.get('skipped')) for w in wps)} | {len(errors)} | {pct(errors, 50):.1f} | "
+              f"{pct(errors, 95):.1f} | {pct(errors, 99):.1f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
+    parser.add_argument("--from-campaign", type=Path, help="print the figures of a finished random.yaml campaign DIR")
     parser.add_argument("--runs", type=int, default=40)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--order-missions", type=int, default=10)
@@ -161,6 +196,9 @@ def main() -> None:
     parser.add_argument("--skip-campaign", action="store_true")
     parser.add_argument("--campaign-only", action="store_true")
     args = parser.parse_args()
+    if args.from_campaign:
+        finished_campaign(args.from_campaign)
+        return
     if not args.campaign_only:
         planning_time()
         order_comparison(args.order_missions, args.driven)
