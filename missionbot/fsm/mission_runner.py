@@ -22,6 +22,7 @@ from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
 from .measurement_close import close_measurement
+from .pause_resume import GAS_SILENT, pause_runner, resuming  # noqa: F401  (GAS_SILENT: the executive's too)
 from .holds import AtDeadline
 from .leg_search import Found, LegSearch
 from .navigation import Navigation, axle_goal, chamber_at
@@ -32,7 +33,6 @@ logger = logging.getLogger(__name__)
 
 MOTION = (m.NAVIGATE, m.PARK)
 CHAMBER_MAY_BE_DOWN = (m.LOWER, m.MEASURE, m.RAISE)
-GAS_SILENT = "gas analyzer silent"  # the hold reason while the analyzer gives no healthy record
 
 
 @dataclass
@@ -185,34 +185,7 @@ class MissionRunner:
             self._fire("resume", m.RESUMING, "resume")
 
     def pause(self, now: float, reason: str) -> None:
-        self.now = now
-        if self.state not in m.ACTIVE and self.state != m.RESUMING:
-            return
-        if self.state != m.RESUMING:
-            self.paused_phase = self.state
-        self.pause_reason = reason
-        if self.state == m.MEASURE and self.measurement_id is not None:
-            ended = self.pending_flux  # the closure had ended, its fit under way: dropped, the record interrupted
-            self.pending_flux = None
-            self.measure_done_s = ended.closure_s if ended is not None else self.behaviour.done_s
-            flags = ("interrupted", "analyzer_silent") if reason == GAS_SILENT else ("interrupted",)
-            with self.journal.transaction():  # the record's close and the pause: one commit
-                self.journal.close_measurement(self.measurement_id, now, self.measure_done_s, "interrupted", "down")
-                self.journal.set_flux(self.measurement_id, FluxFields(None, None, None, len(self.samples), None, flags,
-                                                                      closure_s=self.measure_done_s,
-                                                                      stop_reason="interrupted"))
-                self._commit(m.PAUSED, reason)
-            self.results[self.index].flags = sorted(set(self.results[self.index].flags) | set(flags))
-            self.plots.closed(self.measurement_id, now)
-            self.measurement_id = None
-            self.machine.fire("pause")
-            logger.info("mission: %s (%s)", self.state, reason)
-        else:
-            self._fire("pause", m.PAUSED, reason)
-        self.behaviour = None
-        self.nav.stop_search(now)
-        if self.chamber.state != "up":
-            self._move_chamber(now, down=False)  # before anything may move
+        pause_runner(self, now, reason)
 
     def abort(self, now: float, reason: str) -> None:
         self.now = now
@@ -458,28 +431,4 @@ class MissionRunner:
         self.journal.clear_progress(self.mission.name)
 
     def _resuming(self, now: float, pose: Pose | None) -> DriveCommand:
-        """Chamber up first; then back to the waypoint, or on with what was interrupted."""
-        if self.chamber.state != "up":
-            if self.chamber.move is None:
-                self._move_chamber(now, down=False)
-            return DriveCommand.stop()
-        phase = self.paused_phase or m.NAVIGATE
-        if phase == m.RAISE:
-            self._fire("resume_raise", m.RAISE, "the chamber is up")
-        elif phase == m.WAIT:
-            self._fire("resume_wait", m.WAIT, "resume")
-            self.behaviour = Measurement(self.waypoint.tasks[self.task_index].duration_s)
-            self.behaviour.start(now)
-        elif phase == m.NEXT:
-            self._fire("resume_next", m.NEXT, "resume")
-        else:
-            if phase in (m.LOWER, m.MEASURE):
-                # back to the plot, then the measurement starts over from lowering the chamber
-                # (its time carried over when the mission's rule is 'continue')
-                # (the lowering this measurement belongs to: the last one before it, not the first)
-                self._resume_task = next(
-                    (i for i in range(self.task_index, -1, -1) if self.waypoint.tasks[i].kind == "lower_chamber"),
-                    self.task_index)
-            self._fire("resume_navigate", m.NAVIGATE, f"resume after {self.pause_reason}")
-            self._begin_navigate(now, pose)
-        return DriveCommand.stop()
+        return resuming(self, now, pose)
