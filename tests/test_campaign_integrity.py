@@ -108,11 +108,15 @@ def test_a_run_that_kills_its_process_is_worker_lost_and_retry_failed_runs_it_ag
     assert list(pd.read_parquet(tmp_path / "out" / "runs.parquet")["outcome"]) == ["completed"] * 3
 
 
-def test_ctrl_c_returns_within_seconds_and_keeps_what_was_stored(tmp_path):
+@pytest.mark.parametrize("engine", [["--workers", "2"], ["--scheduler", "local", "--workers", "2"]],
+                         ids=["pool", "dask"])
+def test_ctrl_c_returns_within_seconds_and_keeps_what_was_stored(tmp_path, engine):
+    if engine[1] == "local":
+        pytest.importorskip("distributed")
     spec = _spec_file(tmp_path, str(list(range(40))))
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "campaign", str(spec), "--out", str(out),
-                             "--workers", "2", "--quiet"], cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                             *engine, "--quiet"], cwd=ROOT, stderr=subprocess.PIPE, text=True,
                             env=os.environ | {"PYTHONPATH": str(ROOT)})
     deadline = time.monotonic() + 90
     while not list((out / "runs").glob("*.json")) and time.monotonic() < deadline:
