@@ -172,7 +172,7 @@ def _check_plots_fit(cfg: RandomPlots, path, at, where) -> None:
     """A random_plots mission that cannot hold its n plots is refused, not silently drawn short."""
     import re
 
-    counts = [len(re.findall(r"^  - \{id: ", random_plots_yaml(cfg, random.Random(trial), "fit"), re.M))
+    counts = [len(re.findall(r"^  - \{id: ", random_plots_yaml(cfg, random.Random(trial), "fit", whole_plan=False), re.M))
               for trial in range(FIT_TRIALS)]
     if min(counts) == 0:
         raise ConfigError(path, at, f"{where}.margin_m", f"no plot fits inside the boundary {cfg.margin_m:g} m "
@@ -262,8 +262,9 @@ def _draw(rng: random.Random, value):
     return value
 
 
-def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
-    """N plots inside the boundary polygon, at least min_spacing_m apart, each with a heading."""
+def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_plan: bool = True) -> str:
+    """N plots inside the boundary polygon, at least min_spacing_m apart, each with a heading; with
+    ``whole_plan``, drawn again (a few times) until every leg of the plan from the start fits."""
     poly = [(p["x"], p["y"]) for p in cfg.boundary]
     xs, ys = [p[0] for p in poly], [p[1] for p in poly]
     keep_outs = []
@@ -276,7 +277,7 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
                                   for cx, cy in ((x, y), (x + w, y + h))):
             keep_outs.append((x, y, w, h))
     planner = _plot_checker(cfg, poly, keep_outs)
-    for _ in range(MISSION_TRIES):  # a mission whose plan from the start has a leg that fits nowhere: drawn again
+    for _ in range(MISSION_TRIES if whole_plan else 1):  # a leg that fits nowhere in its plan: drawn again
         plots = []
         for _ in range(cfg.n * 200):
             if len(plots) == cfg.n:
@@ -288,7 +289,7 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str) -> str:
                     and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
                             for kx, ky, w, h in keep_outs) and planner(x, y, heading):
                 plots.append((x, y, heading))
-        if planner.whole(plots):
+        if not whole_plan or planner.whole(plots):
             break
     lines = [f"name: {name}", f"defaults: {{speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, "
              f"measure_s: {cfg.measure_s}}}", "boundary: [" + ", ".join(f"{{x: {x}, y: {y}}}" for x, y in poly) + "]",
