@@ -47,3 +47,25 @@ def test_a_wheel_in_another_plots_disc_tramples_it_but_not_the_target():
     c2 = checker()
     c2.check(0.0, 0.0, 17.5, math.pi / 2, allowed=frozenset())
     assert "plot_trampled" not in c2.counts
+
+
+def test_a_wheel_beyond_an_outline_that_does_not_cover_it_still_tramples_a_plot():
+    """A diamond outline narrower at the axle than the wheels' patches: the wheels reach further
+    from the axle than the outline's circumradius, and the truth check judges the wheels."""
+    import dataclasses
+
+    from missionbot.planning.footprint import Footprint
+
+    base = load_robot()
+    g = base.geometry
+    half = g.wheel_separation_m / 2.0
+    diamond = [[0.5, 0.0], [0.0, half], [-0.5, 0.0], [0.0, -half]]
+    robot = dataclasses.replace(base, geometry=dataclasses.replace(g, length_m=None, front_m=None, rear_m=None,
+                                                                   width_m=None, outline_m=diamond))
+    fp = Footprint.of(robot)
+    clearance = 0.5
+    y = half + g.wheel_width_m / 2.0 + clearance - 0.05  # the wheel's outer edge 0.45 m from the plot
+    assert y > clearance + fp.circumradius  # beyond what the outline alone would reach
+    truth = FootprintChecker(fp, None, [], [("p", 0.0, y)], clearance)
+    truth.check(0.0, 0.0, 0.0, 0.0)
+    assert truth.counts == {"plot_trampled": 1}, truth.violations()
