@@ -276,7 +276,7 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_pla
         if clear_of_start and all(_inside(poly, cx, cy) and _edge_distance(poly, cx, cy) >= 2.0
                                   for cx, cy in ((x, y), (x + w, y + h))):
             keep_outs.append((x, y, w, h))
-    planner = _plot_checker(cfg, poly, keep_outs)
+    plot_fits, plan_fits = _plot_checkers(cfg, poly, keep_outs)
     for _ in range(MISSION_TRIES if whole_plan else 1):  # a leg that fits nowhere in its plan: drawn again
         plots = []
         for _ in range(cfg.n * 200):
@@ -287,9 +287,9 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_pla
             if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and math.hypot(x, y) >= 2.5 \
                     and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots) \
                     and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
-                            for kx, ky, w, h in keep_outs) and planner(x, y, heading):
+                            for kx, ky, w, h in keep_outs) and plot_fits(x, y, heading):
                 plots.append((x, y, heading))
-        if not whole_plan or planner.whole(plots):
+        if not whole_plan or plan_fits(plots):
             break
     lines = [f"name: {name}", f"defaults: {{speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, "
              f"measure_s: {cfg.measure_s}}}", "boundary: [" + ", ".join(f"{{x: {x}, y: {y}}}" for x, y in poly) + "]",
@@ -304,8 +304,9 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_pla
     return "\n".join(lines) + "\n"
 
 
-def _plot_checker(cfg: RandomPlots, poly, keep_outs):
-    """plot_fits(x, y, heading_deg): the default robot can park there and approach it (the planner's check)."""
+def _plot_checkers(cfg: RandomPlots, poly, keep_outs):
+    """(plot_fits(x, y, heading_deg): the default robot can park there and approach it, plan_fits(plots):
+    every leg of their plan from the start fits), the planner's checks."""
     from ..behaviors.controllers import planner_for
     from ..mission import Mission, Task, Waypoint, compass_deg_to_yaw
     from ..scenario import Scenario
@@ -327,8 +328,7 @@ def _plot_checker(cfg: RandomPlots, poly, keep_outs):
                           keep_outs=rects)
         return not planner_for(mission, robot).plan(Scenario().start.pose).problems
 
-    fits.whole = whole
-    return fits
+    return fits, whole
 
 
 def _edge_distance(poly, x, y) -> float:

@@ -11,7 +11,8 @@ from ..messages import DriveCommand, Fault, FaultKind, Pose
 from . import mission as m
 from . import modes
 from .holds import AtDeadline, Hold, HoldKind, Resolution
-from .mission_runner import GAS_SILENT, MissionRunner, Transition
+from .mission_runner import MissionRunner, Transition
+from .pause_resume import GAS_SILENT
 
 logger = logging.getLogger(__name__)
 

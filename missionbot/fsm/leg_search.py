@@ -72,22 +72,17 @@ class DoubtPlanners:
     def __init__(self, mission, robot, bare=None):
         from ..behaviors.controllers import planner_for
 
-        self.mission = mission
         self.bare = bare or planner_for(mission, robot).legs
         self._at: dict[float, object] = {0.0: self.bare}
 
     def at(self, doubt_m: float):
         key = round(doubt_m, 3)
         if key not in self._at:
-            from ..planning.field import Field
             from ..planning.legs import LegPlanner
 
-            f, legs = self.bare.field, self.bare
-            wider = Field(self.mission.boundary, self.mission.keep_outs, f.plots, f.clearance + key, f.margin + key)
-            wider.bare = f
             if len(self._at) > 24:
                 self._at = {0.0: self.bare}
-            self._at[key] = LegPlanner(wider, legs.footprint, legs.controllers)
+            self._at[key] = LegPlanner(self.bare.field.grown(key), self.bare.footprint, self.bare.controllers)
         return self._at[key]
 
     def answer(self, request: LegRequest) -> LegAnswer:

@@ -22,7 +22,7 @@ from ..mission import Mission, yaw_to_compass_deg
 from ..record.journal import FluxFields, Journal, Progress
 from . import mission as m
 from .measurement_close import close_measurement
-from .pause_resume import GAS_SILENT, pause_runner, resuming  # noqa: F401  (GAS_SILENT: the executive's too)
+from .pause_resume import pause_runner, resuming
 from .holds import AtDeadline
 from .leg_search import Found, LegSearch
 from .navigation import Navigation, axle_goal, chamber_at
@@ -91,7 +91,7 @@ class MissionRunner:
         self.flux_pool = None  # an executor for the flux fits off the tick (real-time runs); None: fitted in the tick
         self.pending_flux = None  # a measurement ended, its flux being fitted (measurement_close.PendingFlux)
         self.nav = Navigation(self, planner)  # the planned legs (planning.plan.MissionPlanner), or none
-        self.left_from: str | None = None  # the plot the robot stands at, driven there in this run
+        self.left_from: str | None = None  # the plot the robot leaves from (last_parked_id)
         if progress is not None:
             self._restore(progress)
 
@@ -124,6 +124,7 @@ class MissionRunner:
         self.operator_shift = p.operator_shift
         for result in self.results[:self.index]:
             result.arrived = True
+        self.left_from = self.mission.waypoints[self.index - 1].id if self.index > 0 else None
         earlier_results(self.results, self.journal.measurements_of_runs(
             self.mission.name, self.journal.run_chain(p.run_id)))
         if p.phase in (m.DONE, m.ABORTED, m.FAILED) or self.index >= len(self.mission.waypoints):
@@ -354,13 +355,7 @@ class MissionRunner:
         """The plot the robot leaves from: the one it last parked on, or whose attempts ran out
         near it; a plot skipped for the doubt was never driven to (the robot leaves from the one
         before). A resumed run: the last one its earlier runs reached."""
-        if self.left_from is not None:
-            return self.left_from
-        wps = self.mission.waypoints
-        for j in range(min(self.index, len(wps)) - 1, -1, -1):
-            if self.results[j].arrived:
-                return wps[j].id
-        return None
+        return self.left_from
 
     def _search_failed(self, now: float, pose: Pose, search: LegSearch) -> None:
         """No leg at all: the approach's failure rule. No room for the doubt by the hold's deadline:

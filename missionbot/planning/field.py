@@ -26,6 +26,7 @@ class Plot:
 class Field:
     def __init__(self, boundary, keep_outs=(), plots: list[Plot] = (), clearance_m: float = 0.5,
                  margin_m: float = 0.3):
+        self._given = (boundary, keep_outs)
         self.bounded = bool(boundary)
         self.boundary = Polygon(boundary) if boundary else Polygon(
             [(-FAR, -FAR), (FAR, -FAR), (FAR, FAR), (-FAR, FAR)])
@@ -48,6 +49,13 @@ class Field:
         self.bare: Field | None = None  # a field grown by the estimate's doubt: the one it was grown from
         self.same = {p.id: frozenset(q.id for q in self.plots if math.hypot(p.x - q.x, p.y - q.y) < SAME_PLOT_M)
                      for p in self.plots}  # one plot visited again under other ids
+
+    def grown(self, doubt_m: float) -> "Field":
+        """This field for an estimate that may be ``doubt_m`` off: the margin and the plots'
+        clearance grown by it (``bare``: this one)."""
+        wider = Field(*self._given, self.plots, self.clearance + doubt_m, self.margin + doubt_m)
+        wider.bare = self
+        return wider
 
     def opened(self, exclude) -> frozenset:
         """The plots whose discs a leg between ``exclude`` opens (their own, and the same plot's other visits)."""

@@ -41,6 +41,11 @@ class Footprint:
         return math.hypot(max(self.front, self.rear), self.half_width)
 
     @property
+    def wheel_reach(self) -> float:
+        """The farthest wheel point from the axle centre (an outline need not cover the wheels)."""
+        return math.hypot(self.wheel_radius, self.wheel_separation / 2.0 + self.wheel_width / 2.0)
+
+    @property
     def contains_axle(self) -> bool:
         """The axle centre lies inside the footprint (an axle point outside a field means the body is)."""
         if self.outline:

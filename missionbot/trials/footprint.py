@@ -72,18 +72,13 @@ class FootprintChecker:
         for polygon in self.keep_outs:
             radius = min(radius, float(shapely.distance(polygon, point)) - R)
         near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
-        reach = fast.wheel_reach  # only the wheels count against plot discs
+        reach = self.footprint.wheel_reach  # only the wheels count against plot discs
         for pid, px, py in self.plots:
             if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed):
                 continue
             radius = min(radius, math.hypot(px - x, py - y) - self.clearance_m - reach)
         radius -= FAST_MARGIN_M
         return (x, y, radius, allowed) if radius > 0.0 else None
-
-    def _wheel_reach(self) -> float:
-        """The farthest wheel point from the axle centre (an outline need not cover the wheels)."""
-        f = self.footprint
-        return math.hypot(f.wheel_radius, f.wheel_separation / 2.0 + f.wheel_width / 2.0)
 
     def _found_fast(self, now: float, x: float, y: float, yaw: float, allowed: frozenset) -> dict:
         """The polygons built only where a conservative disc test cannot decide."""
@@ -109,7 +104,7 @@ class FootprintChecker:
         c, s = math.cos(yaw), math.sin(yaw)
         near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed] if allowed else ()
         for pid, px, py in self.plots:
-            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self._wheel_reach():
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.wheel_reach:
                 continue
             nearest = min(math.hypot(px - (x - s * cy), py - (y + c * cy)) for cy in fast.wheel_offsets)
             if nearest - fast.wheel_extent > self.clearance_m + FAST_MARGIN_M:
@@ -134,7 +129,7 @@ class FootprintChecker:
         wheels = self.footprint.wheel_polygons(pose)[0]
         near_allowed = [(px, py) for pid, px, py in self.plots if pid in allowed]
         for pid, px, py in self.plots:
-            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self._wheel_reach():
+            if pid in allowed or any(math.hypot(px - ax, py - ay) < 0.01 for ax, ay in near_allowed) or math.hypot(px - x, py - y) > self.clearance_m + self.footprint.wheel_reach:
                 continue
             d = float(min(shapely.distance(Point(px, py), wheels)))
             if d < self.clearance_m:
@@ -180,7 +175,6 @@ class _FastTests:
     axle_inside_body: bool
     wheel_offsets: tuple  # lateral offsets of the wheel centres (the axle is at x = 0)
     wheel_extent: float  # half diagonal of a wheel's patch
-    wheel_reach: float  # the farthest wheel point from the axle
 
     @classmethod
     def of(cls, checker: "FootprintChecker") -> "_FastTests":
@@ -201,4 +195,4 @@ class _FastTests:
         half = f.wheel_separation / 2.0
         extent = math.hypot(f.wheel_radius, f.wheel_width / 2.0) * 1.001
         return cls(boundary, eroded, ring, grown, f.contains_axle,
-                   (half, -half), extent, half + extent)
+                   (half, -half), extent)
