@@ -44,9 +44,9 @@ waypoints:
 
 
 def _run(mission_path: Path, db: Path, **kw):
-    from missionbot.config import load_robot
-    from missionbot.mission import load_mission
-    from missionbot.run import RunOptions, run_mission
+    from missionbot.config.robot import load_robot
+    from missionbot.config.mission import load_mission
+    from missionbot.wiring.run import RunOptions, run_mission
 
     opts = RunOptions(seed=1, record=False, db=str(db), **kw)
     return run_mission(load_mission(mission_path), load_robot("field"), opts), opts
@@ -73,7 +73,7 @@ def _pct(values: list[float], q: float) -> float:
 def terminal_cost(repeat: int) -> dict:
     """Per tick, timed inside the tick: building the snapshot, publishing it (the terminal's
     callback included); the Live panel's render, timed in rich's thread; and the run's wall."""
-    from missionbot import snapshot_builder
+    from missionbot.wiring import snapshot_builder
     from missionbot.console import terminal
     from missionbot.console.terminal import TerminalStatus
     from missionbot.snapshot import SnapshotBus

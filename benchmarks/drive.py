@@ -10,10 +10,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from missionbot.bench import heartbeat_reaction, realtime_loop, sim_speedup
-from missionbot.config import load_robot
+from missionbot.trials.bench import heartbeat_reaction, realtime_loop, sim_speedup
+from missionbot.config.robot import load_robot
 from missionbot.messages import DriveCommand, Side
-from missionbot.session import open_session
+from missionbot.wiring.session import open_session
 
 logging.basicConfig(level=logging.ERROR)
 ROOT = Path(__file__).resolve().parent.parent
@@ -63,9 +63,9 @@ def disable_reaction(trials: int = 20) -> dict:
 
 def garbage_frames_lost() -> dict:
     """The demo under 200 random frames a second: real frames the drive did not receive."""
-    from missionbot.mission import load_mission
-    from missionbot.run import RunOptions, run_mission
-    from missionbot.scenario import load_scenario
+    from missionbot.config.mission import load_mission
+    from missionbot.wiring.run import RunOptions, run_mission
+    from missionbot.config.scenario import load_scenario
 
     counts = []
 

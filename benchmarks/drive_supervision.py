@@ -17,8 +17,8 @@ from pathlib import Path
 
 import can
 
-from missionbot.clock import WallClock
-from missionbot.config import load_robot
+from missionbot.runtime.clock import WallClock
+from missionbot.config.robot import load_robot
 from missionbot.drivers.can_link import CanLink
 from missionbot.drivers.can_spec import open_bus, parse_can_spec
 from missionbot.drivers.canopen_drive import CanopenDrive
@@ -151,9 +151,9 @@ def unplugged(seconds: float = 5.0) -> dict:
 def busy_loop(seconds: float = 10.0, realtime: bool = False) -> dict:
     """The 20 Hz loop (drive + simulated robot on the wall clock) with two busy-loop processes
     beside it (both cores busy)."""
-    from missionbot import realtime as rt
-    from missionbot import session as session_module
-    from missionbot.session import open_session
+    from missionbot.runtime.loop import realtime as rt
+    from missionbot.wiring import session as session_module
+    from missionbot.wiring.session import open_session
 
     robot = load_robot()
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
@@ -189,9 +189,9 @@ def busy_loop(seconds: float = 10.0, realtime: bool = False) -> dict:
 
 def frame_check_over_scenarios() -> dict:
     """Every scenario on the demo mission, judged at the frames the simulated controllers received."""
-    from missionbot.mission import load_mission
-    from missionbot.run import RunOptions, run_mission
-    from missionbot.scenario import load_scenario
+    from missionbot.config.mission import load_mission
+    from missionbot.wiring.run import RunOptions, run_mission
+    from missionbot.config.scenario import load_scenario
     from missionbot.sim.pad import load_pad_script
     from missionbot.trials import frame_check
 

@@ -10,12 +10,12 @@ import statistics
 import time
 from pathlib import Path
 
-from missionbot.bench import ekf_update_us
-from missionbot.config import load_robot
+from missionbot.trials.bench import ekf_update_us
+from missionbot.config.robot import load_robot
 from missionbot.drivers import imu_3dmgx3 as gx3
 from missionbot.drivers.nmea import NmeaFramer, NmeaParser
-from missionbot.scenario import GpsSpec, ImuSpec, Scenario
-from missionbot.sim.drive_pattern import run_pattern
+from missionbot.config.scenario import GpsSpec, ImuSpec, Scenario
+from missionbot.trials.drive_pattern import run_pattern
 
 logging.basicConfig(level=logging.ERROR)
 SEEDS = (1, 2, 3, 4, 5)

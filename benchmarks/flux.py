@@ -23,9 +23,9 @@ import time
 import numpy as np
 
 from missionbot.behaviors.measure import compute_flux, running_flux, sample_of
-from missionbot.config import load_robot
+from missionbot.config.robot import load_robot
 from missionbot.drivers.licor import GasAnalyzer
-from missionbot.scenario import DiffusionSoilSpec, GasSpec
+from missionbot.config.scenario import DiffusionSoilSpec, GasSpec
 from missionbot.sim.gas import SimGasAnalyzer
 from missionbot.sim.serial_pair import serial_pair
 

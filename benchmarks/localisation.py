@@ -18,10 +18,10 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import FaultSpec, GpsSpec, ImuSpec, Scenario, WheelsSpec
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import FaultSpec, GpsSpec, ImuSpec, Scenario, WheelsSpec
 
 logging.basicConfig(level=logging.ERROR)
 GRADES = ("standalone", "dgps", "rtk_float", "rtk_fixed")

@@ -11,9 +11,9 @@ import logging
 import math
 from pathlib import Path
 
-from missionbot.config import load_robot
-from missionbot.sim import nav_set
-from missionbot.sim.nav_set import START
+from missionbot.config.robot import load_robot
+from missionbot.trials import nav_set
+from missionbot.trials.nav_set import START
 
 logging.basicConfig(level=logging.ERROR)
 def run_set(localisation: str, png: Path | None = None, quiet: bool = False) -> dict:

@@ -32,9 +32,9 @@ sys.path.insert(0, str(ROOT))
 
 from missionbot.campaign.execute import execute, job_for  # noqa: E402
 from missionbot.campaign.spec import LATCHING, RandomPlots, load_campaign, random_plots_yaml, tasks  # noqa: E402
-from missionbot.config import load_robot  # noqa: E402
+from missionbot.config.robot import load_robot  # noqa: E402
 from missionbot.messages import Pose  # noqa: E402
-from missionbot.mission import load_mission  # noqa: E402
+from missionbot.config.mission import load_mission  # noqa: E402
 from missionbot.behaviors.controllers import planner_for  # noqa: E402
 
 logging.basicConfig(level=logging.ERROR)
@@ -104,7 +104,7 @@ def _mission(tmp: Path, n: int, seed: int, order: str, boundary=BOUNDARY, measur
 
 
 def order_comparison(missions: int, driven: int) -> None:
-    from missionbot.run import RunOptions, run_mission
+    from missionbot.wiring.run import RunOptions, run_mission
 
     robot = load_robot()
     rows = []

@@ -23,10 +23,10 @@ def main() -> None:
 
     from rich.console import Console
 
-    from missionbot.config import load_robot
+    from missionbot.config.robot import load_robot
     from missionbot.console.terminal import render
-    from missionbot.mission import load_mission
-    from missionbot.run import RunOptions, run_mission
+    from missionbot.config.mission import load_mission
+    from missionbot.wiring.run import RunOptions, run_mission
     from missionbot.snapshot import SnapshotBus
 
     mission, robot = load_mission(ROOT / "missions" / "demo.yaml"), load_robot("field")

@@ -1,7 +1,7 @@
 import pytest
 
-from missionbot.config import load_robot
-from missionbot.session import open_session
+from missionbot.config.robot import load_robot
+from missionbot.wiring.session import open_session
 
 
 @pytest.fixture

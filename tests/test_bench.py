@@ -3,8 +3,8 @@ import os
 
 import pytest
 
-from missionbot import bench
-from missionbot.mission import load_mission
+from missionbot.trials import bench
+from missionbot.config.mission import load_mission
 
 
 def test_hour_mission_is_a_valid_mission_of_about_an_hour(tmp_path):

@@ -14,7 +14,7 @@ pytest.importorskip("dask.distributed", reason="dask[distributed] is needed for 
 
 from missionbot.campaign.engine import run_campaign  # noqa: E402
 from missionbot.campaign.spec import load_campaign  # noqa: E402
-from missionbot.cli import main  # noqa: E402
+from missionbot.cli.main import main  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = f"""missions: [{ROOT / 'missions' / 'short.yaml'}, {{random_plots: {{n: 2, measure_s: 8}}}}]

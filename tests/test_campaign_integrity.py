@@ -20,7 +20,7 @@ from missionbot.campaign.backends import TEST_KILL_ENV, check_workers  # noqa: E
 from missionbot.campaign.engine import run_campaign  # noqa: E402
 from missionbot.campaign.spec import load_campaign  # noqa: E402
 from missionbot.campaign.version import CampaignError, code_version, worker_probe  # noqa: E402
-from missionbot.cli import main  # noqa: E402
+from missionbot.cli.main import main  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ROOT / "missions" / "short.yaml"

@@ -2,7 +2,7 @@
 import json
 from pathlib import Path
 
-from missionbot.cli import main
+from missionbot.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 

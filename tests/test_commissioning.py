@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.cli import main
+from missionbot.cli.main import main
 from missionbot.drivers import imu_3dmgx3 as gx3
 
 NMEA = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "nmea"

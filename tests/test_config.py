@@ -2,9 +2,9 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.config import load_robot
-from missionbot.mission import compass_deg_to_yaw, load_mission, yaw_to_compass_deg
-from missionbot.yamlsource import ConfigError
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import compass_deg_to_yaw, load_mission, yaw_to_compass_deg
+from missionbot.config.yamlsource import ConfigError
 
 ROBOT = Path(__file__).resolve().parent.parent / "robots" / "field.yaml"
 

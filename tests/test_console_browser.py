@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.cli_console import status_of, status_text
+from missionbot.console.status import status_of, status_text
 
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = "/usr/bin/chromium"

@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.cli import main
-from missionbot.config import load_robot
+from missionbot.cli.main import main
+from missionbot.config.robot import load_robot
 from missionbot.messages import Side
-from missionbot.session import open_session
+from missionbot.wiring.session import open_session
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -2,12 +2,12 @@
 received against their true CiA 402 states, and it catches a drive whose gate is broken."""
 from pathlib import Path
 
-from missionbot.config import load_robot
+from missionbot.config.robot import load_robot
 from missionbot.drivers import canopen_drive
 from missionbot.drivers.gen4_node import DriveNode
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import load_scenario
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import load_scenario
 from missionbot.sim.pad import load_pad_script
 from missionbot.trials import frame_check
 

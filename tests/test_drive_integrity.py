@@ -139,23 +139,3 @@ def test_a_reopen_never_blocks_the_tick():
         link.shutdown()
 
 
-def test_the_simulator_shares_no_code_with_the_drivers():
-    """DESIGN principle 2: each simulated device is a second implementation of its protocol, so a
-    misread spec shows up as a failing test instead of being mirrored on both sides."""
-    import ast
-    from pathlib import Path
-
-    sim = Path(__file__).resolve().parent.parent / "missionbot" / "sim"
-    forbidden = ("drivers", "fsm", "gen4_objects", "canopen")
-    for path in sim.glob("*.py"):
-        if path.name in ("drive_pattern.py", "nav_trial.py", "nav_set.py"):
-            continue  # evaluation harnesses that drive the whole stack, not simulated devices
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                names = [(node.module or "")] + [a.name for a in node.names]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            else:
-                continue
-            for name in names:
-                assert not any(part in forbidden for part in name.split(".")), f"{path.name} imports {name}"

@@ -3,8 +3,8 @@ session (and so the run summary) records what was granted."""
 import logging
 import os
 
-from missionbot import realtime
-from missionbot.session import open_session
+from missionbot.runtime.loop import realtime
+from missionbot.wiring.session import open_session
 
 
 def _refuse(*args):
@@ -15,7 +15,7 @@ def test_refused_it_says_so_once_and_goes_on(robot, monkeypatch, caplog):
     monkeypatch.setattr(os, "sched_setscheduler", _refuse)
     monkeypatch.setattr(realtime, "_lock_memory", lambda: "Operation not permitted")
     monkeypatch.setattr(realtime, "_told", set())
-    with caplog.at_level(logging.WARNING, logger="missionbot.realtime"):
+    with caplog.at_level(logging.WARNING, logger="missionbot.runtime.realtime"):
         for _ in range(2):
             s = open_session(robot, "sim", realtime=True)
             s.close()

@@ -10,8 +10,8 @@ import can
 import pytest
 import serial
 
-from missionbot.clock import WallClock
-from missionbot.config import load_robot
+from missionbot.runtime.clock import WallClock
+from missionbot.config.robot import load_robot
 from missionbot.drivers import can_errors
 from missionbot.drivers.can_link import CanLink
 from missionbot.drivers.canopen_drive import CanopenDrive

@@ -8,7 +8,7 @@ import can
 from missionbot.drivers.can_link import CanLink
 from missionbot.drivers.can_spec import open_bus, parse_can_spec
 from missionbot.drivers.canopen_drive import CanopenDrive
-from missionbot.clock import WallClock
+from missionbot.runtime.clock import WallClock
 from missionbot.fsm import nmt
 from missionbot.messages import DriveCommand, FaultKind, Side
 from missionbot.sim.hw import SimHardware
@@ -121,7 +121,7 @@ def test_lockstep_bring_up_never_waits_on_the_wall_clock(robot):
     import pytest
 
     from missionbot.drivers.gen4_node import BringUpError
-    from missionbot.session import open_session
+    from missionbot.wiring.session import open_session
 
     s = open_session(robot, "sim")
     try:

@@ -6,14 +6,14 @@ import sqlite3
 import time
 from pathlib import Path
 
-from missionbot.clock import WallClock
-from missionbot.config import load_robot
+from missionbot.runtime.clock import WallClock
+from missionbot.config.robot import load_robot
 from missionbot.drivers.can_link import CanLink
 from missionbot.drivers.canopen_drive import CanopenDrive
 from missionbot.messages import Side
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
-from missionbot.runtime import Runtime
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.runtime.loop import Runtime
 from missionbot.sim.hw import SimHardware
 
 ROOT = Path(__file__).resolve().parent.parent

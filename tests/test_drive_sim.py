@@ -5,11 +5,11 @@ import can
 import canopen
 import pytest
 
-from missionbot import gen4_objects as g4
+from missionbot.drivers import gen4_objects as g4
 from missionbot.drivers.gen4_node import BringUpError
 from missionbot.fsm import cia402, nmt
 from missionbot.messages import DriveCommand, FaultKind, Side
-from missionbot.session import open_session
+from missionbot.wiring.session import open_session
 
 
 def _frames(session):

@@ -7,8 +7,8 @@ from missionbot.estimation.ekf import EstimatorConfig, PoseEstimator
 from missionbot.estimation.state import IBX
 from missionbot.estimation.odometry import STATIONARY_VARIANCE, OdometryReading, odometry
 from missionbot.messages import FixQuality, GpsFix, ImuReading, Pose
-from missionbot.scenario import GpsSpec, ImuSpec, Scenario
-from missionbot.sim.drive_pattern import run_pattern
+from missionbot.config.scenario import GpsSpec, ImuSpec, Scenario
+from missionbot.trials.drive_pattern import run_pattern
 from missionbot.sim.imu import compass_offset
 
 from husky_data import HUSKY, REFERENCE_XY, events
@@ -89,7 +89,7 @@ def test_a_lasting_shift_beyond_the_new_solutions_error_is_accepted_in_bounded_t
 def test_process_noise_grows_with_motion_only():
     ekf = standing_filter()
     before = ekf.kf.P[0, 0]
-    from missionbot.config import load_robot
+    from missionbot.config.robot import load_robot
     from missionbot.messages import Side, WheelFeedback
 
     geometry = load_robot().geometry

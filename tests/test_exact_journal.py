@@ -3,10 +3,10 @@ completed measurement per plot; a pause followed by a restart continues at the f
 task; a resumed run's summary carries what the earlier run did."""
 import pytest
 
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
-from missionbot.run import RunOptions, run_mission
+from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.sim.pad import PadStep
 
 MISSION = """name: journal

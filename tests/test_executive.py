@@ -6,10 +6,10 @@ import pytest
 
 from missionbot.fsm import mission as m
 from missionbot.fsm import modes
-from missionbot.mission import load_mission
+from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import FaultSpec, Scenario
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import FaultSpec, Scenario
 from missionbot.messages import Side
 from missionbot.sim.pad import PadStep
 
@@ -63,7 +63,7 @@ def run(tmp_path, mission=DEMO, scenario=None, pad=None, observer=None, **kw):
 
 
 def load_robot():
-    from missionbot.config import load_robot as load
+    from missionbot.config.robot import load_robot as load
 
     return load("field")
 
@@ -155,7 +155,7 @@ def test_pad_lost_in_manual_stops_within_100_ms(tmp_path):
 
 
 def test_resume_without_progress_is_refused(tmp_path):
-    from missionbot.run import NothingToResume
+    from missionbot.wiring.run import NothingToResume
 
     with pytest.raises(NothingToResume, match="nothing to resume"):
         run(tmp_path, resume=True)

@@ -7,16 +7,16 @@ from pathlib import Path
 
 import pytest
 
-from missionbot import gen4_objects as g4
-from missionbot.cli import main
-from missionbot.config import load_robot
+from missionbot.drivers import gen4_objects as g4
+from missionbot.cli.main import main
+from missionbot.config.robot import load_robot
 from missionbot.messages import Side
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import load_scenario
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import load_scenario
 from missionbot.sim.pad import load_pad_script
 from missionbot.trials import frame_check
-from missionbot.yamlsource import ConfigError
+from missionbot.config.yamlsource import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from missionbot.flux import (SeriesError, check_series, detection_limit, flux_of, hmr_fit, linear_fit,
-                             ppb_to_ug_n_per_m3, robust_fit)
+from missionbot.flux import (
+    SeriesError, check_series, detection_limit, flux_of, hmr_fit, linear_fit, ppb_to_ug_n_per_m3, robust_fit,
+)
 from missionbot.flux.chamber import ChamberSetup, chamber_series
 
 DATA = Path(__file__).parent / "data" / "gasfluxes-fluxmeas.csv"

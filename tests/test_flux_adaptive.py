@@ -9,9 +9,9 @@ import pytest
 
 from missionbot.behaviors.base import Status
 from missionbot.behaviors.chamber import AdaptiveMeasurement
-from missionbot.cli import main
-from missionbot.mission import load_mission
-from missionbot.yamlsource import ConfigError
+from missionbot.cli.main import main
+from missionbot.config.mission import load_mission
+from missionbot.config.yamlsource import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -83,7 +83,7 @@ def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monke
 def test_a_chamber_down_input_sets_the_seal_not_the_travel_model():
     import dataclasses
     from missionbot.behaviors.chamber import ChamberMove
-    from missionbot.config import load_robot
+    from missionbot.config.robot import load_robot
     cfg = dataclasses.replace(load_robot().chamber, down_input="chamber_down", travel_s=4.0, timeout_s=10.0)
     sealed = {"at": 6.5}
     move = ChamberMove(cfg, True, lambda on: None, lambda: True, lambda: t >= sealed["at"])

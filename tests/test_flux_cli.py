@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.cli import main
+from missionbot.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURE = ROOT / "tests" / "data" / "gasfluxes-fluxmeas.csv"

@@ -7,7 +7,7 @@ import sqlite3
 import pytest
 
 from missionbot.drivers.licor import GasAnalyzer, InstrumentClock
-from missionbot.scenario import GasSpec
+from missionbot.config.scenario import GasSpec
 from missionbot.sim.gas import SimGasAnalyzer
 from missionbot.sim.serial_pair import serial_pair
 from test_measurement_flux import _run

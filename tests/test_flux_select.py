@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from missionbot.flux import (auto_dead_band, check_series, flux_of, hmr_fit, linear_fit, robust_fit, running_fit,
-                             select_best_flux)
+from missionbot.flux import (
+    auto_dead_band, check_series, flux_of, hmr_fit, linear_fit, robust_fit, running_fit, select_best_flux,
+)
 
 T = np.arange(0, 301) / 3600.0  # 300 s at 1 Hz, hours
 

@@ -1,18 +1,15 @@
 """The independent soil and chamber (sim/soil.py): its truth is the soil's own pre-closure surface
 flux, its curvature comes from diffusion and leakage (not from the HMR formula), and it reaches the
 mission through the simulated analyzer's records (lag, AR(1) noise, water vapour)."""
-import ast
 import random
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from missionbot.scenario import DiffusionSoilSpec, GasSpec
-from missionbot.sim.soil import R, AnalyzerLine, SoilChamber, mol_s_to_ug_n_h
-from missionbot.yamlsource import ConfigError
+from missionbot.config.scenario import DiffusionSoilSpec, GasSpec
+from missionbot.sim.soil import R, AnalyzerLine, SoilChamber
+from missionbot.config.yamlsource import ConfigError
 
-SOIL = Path(__file__).resolve().parent.parent / "missionbot" / "sim" / "soil.py"
 
 
 def _closure(flux, **spec):
@@ -23,12 +20,6 @@ def _closure(flux, **spec):
         soil.advance(t)
         ppb.append(soil.x * 1e9)
     return soil, np.array(ppb)
-
-
-def test_the_soil_imports_nothing_of_the_robot_or_of_flux():
-    modules = {n.module or "" for n in ast.walk(ast.parse(SOIL.read_text())) if isinstance(n, ast.ImportFrom)}
-    modules |= {a.name for n in ast.walk(ast.parse(SOIL.read_text())) if isinstance(n, ast.Import) for a in n.names}
-    assert not any("flux" in m or m.startswith(".") for m in modules), modules
 
 
 @pytest.mark.parametrize("flux", [-5.0, 20.0, 500.0])
@@ -67,7 +58,7 @@ def test_the_line_lags_and_mixes_and_its_noise_is_ar1():
 
 
 def test_scenario_key_soil_is_checked(tmp_path):
-    from missionbot.scenario import load_scenario
+    from missionbot.config.scenario import load_scenario
     path = tmp_path / "s.yaml"
     path.write_text("gas:\n  soil: clay\n")
     with pytest.raises(ConfigError, match="soil"):

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import shapely
 
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
 from missionbot.trials.footprint import FootprintChecker
 
 FIELD = "missions/field.yaml"

@@ -1,8 +1,8 @@
 """The truth invariants of the field (trials/footprint.py): each fails when it should."""
 import math
 
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
 from missionbot.trials.footprint import FootprintChecker
 
 FIELD = "missions/field.yaml"

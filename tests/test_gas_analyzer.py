@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import serial
 
-from missionbot.cli import main
+from missionbot.cli.main import main
 from missionbot.drivers.licor import GasAnalyzer, LicorParser
 
 REAL = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "gas" / "LI7820.data"
@@ -96,7 +96,7 @@ def test_a_port_opened_mid_stream_uses_the_model_s_columns():
 
 
 def test_the_simulated_analyzer_speaks_what_the_driver_reads():
-    from missionbot.scenario import GasSpec
+    from missionbot.config.scenario import GasSpec
     from missionbot.sim.gas import SimGasAnalyzer
     from missionbot.sim.serial_pair import serial_pair
 

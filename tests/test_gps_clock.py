@@ -4,7 +4,7 @@ import pynmea2
 import pytest
 
 from missionbot.drivers.gps_nmea import GpsReceiver, ReceiverClock
-from missionbot.estimation.geodesy import LocalFrame
+from missionbot.geodesy import LocalFrame
 
 
 def gga(seconds_of_day: float) -> bytes:

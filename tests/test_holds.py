@@ -5,12 +5,12 @@ began for another reason. Judged on the simulated run, its pad and its journal."
 import dataclasses
 from pathlib import Path
 
-from missionbot.config import LocalisationConfig, load_robot
-from missionbot.fsm.holds import Resolution
-from missionbot.mission import load_mission
+from missionbot.config.robot import LocalisationConfig, load_robot
+from missionbot.executive.holds import Resolution
+from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import FaultSpec, GpsSpec, Scenario
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
 from missionbot.sim.pad import PadStep
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -4,12 +4,12 @@ than it has."""
 import numpy as np
 import pytest
 
-from missionbot.config import load_robot
+from missionbot.config.robot import load_robot
 from missionbot.estimation.ekf import PoseEstimator
 from missionbot.estimation.radius import point_covariance, radius95
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import GpsSpec, Scenario
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import GpsSpec, Scenario
 
 from test_fault_suite import ROOT
 

@@ -3,11 +3,11 @@ at the lowering of the second; a crashed measurement is closed with an end time;
 a measurement is one commit; the operator's GPS shift is still on the plots after a restart."""
 import pytest
 
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import FaultSpec, GpsSpec, Scenario
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
 from missionbot.sim.pad import PadStep
 
 TWO = """name: slips

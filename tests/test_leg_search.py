@@ -12,12 +12,14 @@ from types import SimpleNamespace
 import pytest
 
 from missionbot.behaviors.base import Status
-from missionbot.config import load_robot
-from missionbot.fsm.holds import HoldKind, Resolution
-from missionbot.fsm.leg_search import RETRY_S, DoubtPlanners, Found, LegRequest, LegSearch, ProcessLegs, doubt_of
-from missionbot.fsm.navigation import Navigation
+from missionbot.config.robot import load_robot
+from missionbot.executive.holds import HoldKind, Resolution
+from missionbot.executive.leg_search import (
+    RETRY_S, DoubtPlanners, Found, LegRequest, LegSearch, ProcessLegs, doubt_of,
+)
+from missionbot.executive.navigation import Navigation
 from missionbot.messages import Pose
-from missionbot.mission import load_mission
+from missionbot.config.mission import load_mission
 from missionbot.behaviors.controllers import planner_for
 from missionbot.planning.plan import target_of
 
@@ -125,8 +127,8 @@ ROOMY_AND_EDGE = ("name: doubt\nboundary: [{x: -8, y: -8}, {x: 22, y: -8}, {x: 2
 def test_a_standalone_gps_skips_the_plot_it_has_no_room_for_and_measures_the_rest(tmp_path, grade):
     """The edge plot is 1.3 m from the boundary: room for an RTK fix, none for a standalone fix's
     metres of doubt. Judged on the simulator's true footprint every physics step."""
-    from missionbot.run import RunOptions, run_mission
-    from missionbot.scenario import GpsSpec, Scenario
+    from missionbot.wiring.run import RunOptions, run_mission
+    from missionbot.config.scenario import GpsSpec, Scenario
     from missionbot.trials.footprint import FootprintChecker
 
     path = tmp_path / "doubt.yaml"
@@ -172,7 +174,7 @@ def test_with_no_room_it_asks_again_only_once_the_doubt_shrinks_or_the_robot_mov
 def test_leaving_grown_margins_the_robot_only_moves_off_what_it_starts_on(tmp_path):
     import numpy as np
 
-    from missionbot.fsm.leg_search import DoubtPlanners
+    from missionbot.executive.leg_search import DoubtPlanners
 
     path = tmp_path / "two.yaml"
     path.write_text("name: two\nwaypoints:\n"

@@ -15,11 +15,11 @@ import pytest
 
 pytest.importorskip("rerun", reason="rerun-sdk is not installed")
 
-from missionbot.config import load_robot  # noqa: E402
-from missionbot.mission import load_mission  # noqa: E402
+from missionbot.config.robot import load_robot  # noqa: E402
+from missionbot.config.mission import load_mission  # noqa: E402
 from missionbot.record import viewer  # noqa: E402
 from missionbot.record.recorder import read_recording  # noqa: E402
-from missionbot.run import RunOptions, run_mission  # noqa: E402
+from missionbot.wiring.run import RunOptions, run_mission  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 needs_viewer = pytest.mark.skipif(shutil.which("rerun") is None, reason="the rerun executable is not on PATH")

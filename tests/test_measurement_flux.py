@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.cli import main
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
-from missionbot.scenario import load_scenario
+from missionbot.cli.main import main
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 DEMO = ROOT / "missions" / "demo.yaml"
@@ -117,7 +117,7 @@ def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(t
     which goes on (chamber down, phase Measure) until the flux is committed with the phase change."""
     import time
 
-    from missionbot.fsm import measurement_close
+    from missionbot.executive import measurement_close
 
     fit = measurement_close.compute_flux
 
@@ -147,7 +147,7 @@ def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(t
 def test_a_fit_that_never_ends_closes_the_record_without_a_flux_at_its_deadline(tmp_path, monkeypatch):
     import threading
 
-    from missionbot.fsm import measurement_close
+    from missionbot.executive import measurement_close
 
     release = threading.Event()
     monkeypatch.setattr(measurement_close, "compute_flux", lambda *a, **k: release.wait(5.0))

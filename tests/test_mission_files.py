@@ -3,9 +3,9 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.cli import main
-from missionbot.mission import load_mission
-from missionbot.yamlsource import ConfigError
+from missionbot.cli.main import main
+from missionbot.config.mission import load_mission
+from missionbot.config.yamlsource import ConfigError
 
 GOOD_WP = "{id: a, x: 1, y: 2, heading_deg: 90}"
 

@@ -6,10 +6,11 @@ import pytest
 from missionbot.behaviors.base import Goal, Status, along_and_across
 from missionbot.behaviors.baseline import RotateDriveRotate
 from missionbot.behaviors.goto import GracefulGoTo, motion_limits
-from missionbot.behaviors.graceful import (GracefulGains, MotionLimits, PolarError, control, curvature, limit,
-                                           polar, speed)
+from missionbot.behaviors.graceful import (
+    GracefulGains, MotionLimits, PolarError, control, curvature, limit, polar, speed,
+)
 from missionbot.messages import DriveCommand, Pose
-from missionbot.sim.nav_trial import run_trial
+from missionbot.trials.nav_trial import run_trial
 
 LIMITS = MotionLimits(max_speed=1.5, max_accel=0.8, max_yaw_rate=0.8, max_yaw_accel=1.5)
 
@@ -148,7 +149,7 @@ def test_parking_settles_only_when_every_estimate_of_the_window_is_inside():
     from missionbot.behaviors.base import Goal, Status
     from missionbot.behaviors.park import PrecisionPark
     from missionbot.behaviors.goto import motion_limits
-    from missionbot.config import load_robot
+    from missionbot.config.robot import load_robot
     from missionbot.messages import Pose
 
     goal = Goal(Pose(5.0, 0.0, 0.0), 0.05, math.radians(2.0), 1.0)

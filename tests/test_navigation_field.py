@@ -5,10 +5,10 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from missionbot.behaviors.base import Goal, Status
-from missionbot.config import load_robot
-from missionbot.fsm.navigation import MAX_REPLANS, SLOW_SPEED_MPS, Navigation
+from missionbot.config.robot import load_robot
+from missionbot.executive.navigation import MAX_REPLANS, SLOW_SPEED_MPS, Navigation
 from missionbot.messages import DriveCommand, Pose
-from missionbot.mission import load_mission
+from missionbot.config.mission import load_mission
 from missionbot.behaviors.controllers import planner_for
 from missionbot.planning.plan import target_of
 

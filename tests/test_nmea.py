@@ -9,7 +9,7 @@ import serial
 
 from missionbot.drivers.gps_nmea import GpsReceiver, fix_sigma
 from missionbot.drivers.nmea import NmeaFramer, NmeaParser, ParsedGga
-from missionbot.estimation.geodesy import LocalFrame
+from missionbot.geodesy import LocalFrame
 from missionbot.messages import FixQuality
 
 NMEA = Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "nmea"
@@ -95,7 +95,7 @@ def test_bad_sentences_are_counted(log, reason, count):
 def test_a_receiver_that_leaves_satellites_and_hdop_empty_still_gives_fixes(capsys):
     """Saab R4: quality 2 with empty satellites, HDOP and altitude. gpsd takes its 12 fixes; so do
     we, each with the cautious σ of DGPS at an assumed poor HDOP, and counted as such."""
-    from missionbot.cli import main
+    from missionbot.cli.main import main
 
     log = NMEA / "saab-r4.log"
     results, counts = _decode(log.read_bytes())

@@ -2,8 +2,8 @@
 import canopen
 import pytest
 
-from missionbot import gen4_objects as g4
-from missionbot.config import load_robot
+from missionbot.drivers import gen4_objects as g4
+from missionbot.config.robot import load_robot
 from missionbot.drivers.pdo_layout import pdo_layout
 
 

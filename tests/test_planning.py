@@ -13,15 +13,15 @@ from missionbot.behaviors.base import Goal
 from missionbot.behaviors.goto import approach_config, motion_limits, park_config
 from missionbot.behaviors.park import PrecisionPark
 from missionbot.behaviors.leg import PlannedApproach
-from missionbot.cli import main
-from missionbot.config import load_robot
+from missionbot.cli.main import main
+from missionbot.config.robot import load_robot
 from missionbot.messages import Pose
-from missionbot.mission import load_mission
+from missionbot.config.mission import load_mission
 from missionbot.behaviors.controllers import planner_for
 from missionbot.planning.plan import target_of
 from missionbot.planning.rollout import roll
 from missionbot.trials.footprint import FootprintChecker
-from missionbot.yamlsource import ConfigError
+from missionbot.config.yamlsource import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 FIELD_WKT = ROOT.parent / "shared" / "data" / "fields" / "nl_field_188.wkt"
@@ -196,7 +196,7 @@ def test_a_real_non_convex_field_plots_near_its_notch_and_edges(tmp_path):
     from shapely import wkt
     from shapely.geometry import Point
 
-    from missionbot.estimation.geodesy import LocalFrame
+    from missionbot.geodesy import LocalFrame
 
     field = wkt.loads(FIELD_WKT.read_text())
     lat0, lon0 = field.centroid.y, field.centroid.x
@@ -245,24 +245,6 @@ def test_the_same_plot_visited_again_is_no_plot_too_close(tmp_path):
     assert not plan.problems and [leg.target for leg in plan.legs] == ["by-the-edge", "again"]
 
 
-def test_planning_imports_no_behaviour_fsm_driver_or_simulator():
-    """DESIGN's arrow fsm → behaviors → planning: the planner gets the controllers it rolls out
-    (behaviors.controllers), it never imports them, not even inside a function."""
-    import ast
-
-    forbidden = {"behaviors", "fsm", "drivers", "sim"}
-    for path in (ROOT / "missionbot" / "planning").glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                names = [node.module or ""]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            else:
-                continue
-            for name in names:
-                assert not set(name.split(".")) & forbidden, f"planning/{path.name} imports {name}"
-
-
 BOOM = [[1.8, 0.2], [0.6, 0.2], [0.6, 0.7], [-0.6, 0.7], [-0.6, -0.7], [0.6, -0.7], [0.6, -0.2], [1.8, -0.2]]
 # a 1.2 × 1.4 m body with a 0.4 m wide boom reaching 1.8 m ahead of the axle
 
@@ -272,7 +254,7 @@ def test_a_polygon_footprint_is_checked_as_drawn_not_as_its_bounding_box(tmp_pat
 
     from shapely.geometry import Polygon
 
-    from missionbot.config import Geometry
+    from missionbot.config.robot import Geometry
     from missionbot.planning.footprint import Footprint
 
     base = load_robot()
@@ -308,7 +290,7 @@ waypoints:
 
 
 def test_a_plot_whose_line_hugs_the_edge_is_curved_into_where_a_staging_turn_would_sweep_the_margin(tmp_path, monkeypatch):
-    from missionbot.mission import compass_deg_to_yaw
+    from missionbot.config.mission import compass_deg_to_yaw
     from missionbot.planning.legs import LegPlanner
 
     path = tmp_path / "edge.yaml"

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from missionbot.config import load_robot
-from missionbot.mission import load_mission
-from missionbot.run import RunOptions, run_mission
+from missionbot.config.robot import load_robot
+from missionbot.config.mission import load_mission
+from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.trials.footprint import FootprintChecker
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("rerun", reason="rerun-sdk is not installed")
 
-from missionbot.cli import main  # noqa: E402
+from missionbot.cli.main import main  # noqa: E402
 from missionbot.record.recorder import read_recording  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,7 +1,7 @@
 """The simulator's random streams are keyed by subsystem name (sim/streams.py): attaching,
 removing or reordering a sensor or a fault never shifts another's draws, and a seed replays."""
-from missionbot.config import load_robot
-from missionbot.estimation.geodesy import LocalFrame
+from missionbot.config.robot import load_robot
+from missionbot.geodesy import LocalFrame
 from missionbot.sim.gps import SimGps
 from missionbot.sim.imu import SimImu
 from missionbot.sim.robot import SimRobot

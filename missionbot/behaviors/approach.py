@@ -6,9 +6,9 @@ import logging
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose, wrap_angle as wrap
-from .base import Goal, Output, Status
-from .graceful import GracefulGains, MotionLimits, control, limit, polar
+from missionbot.messages import DriveCommand, Pose, wrap_angle as wrap
+from missionbot.behaviors.base import Goal, Output, Status
+from missionbot.behaviors.graceful import GracefulGains, MotionLimits, control, limit, polar
 
 logger = logging.getLogger(__name__)
 

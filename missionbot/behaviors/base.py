@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose, Status  # noqa: F401  (Status: the behaviours' own)
+from missionbot.messages import DriveCommand, Pose, Status  # noqa: F401  (Status: the behaviours' own)
 
 
 @dataclass(frozen=True)

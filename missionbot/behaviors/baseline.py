@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
-from ..messages import DriveCommand, Pose, wrap_angle as wrap
-from .base import Goal, Output, Status
-from .graceful import MotionLimits, limit
-from .park import ParkConfig, PrecisionPark
+from missionbot.messages import DriveCommand, Pose, wrap_angle as wrap
+from missionbot.behaviors.base import Goal, Output, Status
+from missionbot.behaviors.graceful import MotionLimits, limit
+from missionbot.behaviors.park import ParkConfig, PrecisionPark
 
 
 class RotateDriveRotate:

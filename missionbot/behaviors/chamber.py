@@ -3,8 +3,8 @@ by a timed model (the travel time) with a timeout. The timer runs only while the
 really being commanded (the drive healthy), so a dead controller ends in a timeout, not a lie."""
 from __future__ import annotations
 
-from ..config import ChamberConfig
-from .base import Status
+from missionbot.config.robot import ChamberConfig
+from missionbot.behaviors.base import Status
 
 
 class ChamberMove:

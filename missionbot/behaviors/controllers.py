@@ -3,13 +3,13 @@ the planned approach (Park & Kuipers, or along via points) and the precision par
 robot's limits and gains."""
 from __future__ import annotations
 
-from ..messages import Pose
-from ..planning.controllers import Via
-from ..planning.plan import MissionPlanner
-from .base import Goal
-from .goto import approach_config, motion_limits, park_config
-from .leg import PlannedApproach
-from .park import PrecisionPark
+from missionbot.messages import Pose
+from missionbot.planning.controllers import Via
+from missionbot.planning.plan import MissionPlanner
+from missionbot.behaviors.base import Goal
+from missionbot.behaviors.goto import approach_config, motion_limits, park_config
+from missionbot.behaviors.leg import PlannedApproach
+from missionbot.behaviors.park import PrecisionPark
 
 
 class RobotControllers:

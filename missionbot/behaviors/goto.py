@@ -2,11 +2,11 @@
 behaviour, for benchmarks and tests)."""
 from __future__ import annotations
 
-from ..messages import DriveCommand, Pose
-from .approach import ApproachConfig, GracefulApproach
-from .base import Goal, Output, Status
-from .graceful import GracefulGains, MotionLimits
-from .park import ParkConfig, PrecisionPark
+from missionbot.messages import DriveCommand, Pose
+from missionbot.behaviors.approach import ApproachConfig, GracefulApproach
+from missionbot.behaviors.base import Goal, Output, Status
+from missionbot.behaviors.graceful import GracefulGains, MotionLimits
+from missionbot.behaviors.park import ParkConfig, PrecisionPark
 
 
 class GracefulGoTo:

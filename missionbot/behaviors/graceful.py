@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose, wrap_angle as wrap
+from missionbot.messages import DriveCommand, Pose, wrap_angle as wrap
 
 
 @dataclass(frozen=True)

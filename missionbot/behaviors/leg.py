@@ -7,11 +7,11 @@ import logging
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose, wrap_angle as wrap
-from ..planning.controllers import Via
-from .approach import ApproachConfig, GracefulApproach
-from .base import Goal, Output, Status
-from .graceful import MotionLimits, limit
+from missionbot.messages import DriveCommand, Pose, wrap_angle as wrap
+from missionbot.planning.controllers import Via
+from missionbot.behaviors.approach import ApproachConfig, GracefulApproach
+from missionbot.behaviors.base import Goal, Output, Status
+from missionbot.behaviors.graceful import MotionLimits, limit
 
 logger = logging.getLogger(__name__)
 

@@ -7,8 +7,8 @@ import math
 import statistics
 from dataclasses import dataclass, field
 
-from ..config import ChamberConfig, GasConfig
-from ..messages import GasReading
+from missionbot.config.robot import ChamberConfig, GasConfig
+from missionbot.messages import GasReading
 
 logger = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ def instrument_seconds(samples: list[Sample]) -> list[float]:
 def choose_dead_band(seconds, samples: list[Sample], start_t: float, chamber: ChamberConfig,
                      dead_band: float | str | None = None) -> tuple[float, bool]:
     """(seconds after t = 0 not used, whether it was chosen from the data)."""
-    from ..flux.deadband import auto_dead_band
+    from missionbot.flux.deadband import auto_dead_band
 
     setting = chamber.dead_band_s if dead_band is None else dead_band
     if setting != "auto":
@@ -79,8 +79,8 @@ def headspace_h2o(seconds, samples: list[Sample], start_s: float, first: int = 1
 def running_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig) -> tuple[float, float] | None:
     """(flux, se) of the line through the closure so far (µg N m⁻² h⁻¹), after the tubing lag and
     the dead band (for ``auto``, its search window's worst case is not waited for: 10 s)."""
-    from ..flux.running import running_fit
-    from ..flux.units import ppb_to_ug_n_per_m3
+    from missionbot.flux.running import running_fit
+    from missionbot.flux.units import ppb_to_ug_n_per_m3
 
     seconds = instrument_seconds(samples)
     band = 10.0 if chamber.dead_band_s == "auto" else float(chamber.dead_band_s)
@@ -99,9 +99,9 @@ def compute_flux(samples: list[Sample], closure_t: float, chamber: ChamberConfig
                  method: str = "auto") -> FluxResult:
     """t = 0 is the seal (``closure_t``) plus the tubing lag; the dead band after it is the
     chamber's setting (or ``dead_band``), chosen from the data where ``auto``."""
-    from ..flux import SeriesError, f_detect, flux_of, mdf
-    from ..flux.chamber import ChamberSetup, chamber_series, ppb_sigma_to_concentration
-    from ..flux.units import ppb_to_ug_n_per_m3
+    from missionbot.flux import SeriesError, f_detect, flux_of, mdf
+    from missionbot.flux.chamber import ChamberSetup, chamber_series, ppb_sigma_to_concentration
+    from missionbot.flux.units import ppb_to_ug_n_per_m3
 
     seconds = instrument_seconds(samples)
     start_t = closure_t + chamber.tubing_lag_s

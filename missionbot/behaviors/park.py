@@ -13,10 +13,10 @@ import logging
 import math
 from dataclasses import dataclass
 
-from ..messages import DriveCommand, Pose, wrap_angle as wrap
-from .approach import ApproachConfig, GracefulApproach
-from .base import Goal, Output, Status, along_and_across
-from .graceful import MotionLimits, limit
+from missionbot.messages import DriveCommand, Pose, wrap_angle as wrap
+from missionbot.behaviors.approach import ApproachConfig, GracefulApproach
+from missionbot.behaviors.base import Goal, Output, Status, along_and_across
+from missionbot.behaviors.graceful import MotionLimits, limit
 
 logger = logging.getLogger(__name__)
 

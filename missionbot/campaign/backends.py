@@ -10,8 +10,8 @@ import os
 from concurrent.futures.process import BrokenProcessPool
 from typing import Iterable, Iterator
 
-from .execute import RunJob, execute
-from .version import CampaignError, VersionMismatch, worker_probe
+from missionbot.campaign.execute import RunJob, execute
+from missionbot.campaign.version import CampaignError, VersionMismatch, worker_probe
 
 logger = logging.getLogger(__name__)
 

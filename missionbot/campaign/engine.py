@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from . import invariants
-from .execute import RunJob, execute, job_for, write_files
-from .spec import CampaignSpec, RunTask, tasks
-from .tables import write_tables
-from .version import CampaignError, code_version, spec_hash
+from missionbot.campaign import invariants
+from missionbot.campaign.execute import RunJob, execute, job_for, write_files
+from missionbot.campaign.spec import CampaignSpec, RunTask, tasks
+from missionbot.campaign.tables import write_tables
+from missionbot.campaign.version import CampaignError, code_version, spec_hash
 
 logger = logging.getLogger(__name__)
 
@@ -151,7 +151,7 @@ def run_campaign(spec: CampaignSpec, out: Path, workers: int | None = None, sche
 
 
 def _engine(jobs, workers: int | None, scheduler: str | None, mark: dict):
-    from .backends import dask_results, pool_results
+    from missionbot.campaign.backends import dask_results, pool_results
 
     if scheduler is None:
         return pool_results(jobs, workers or os.cpu_count() or 1)
@@ -200,7 +200,7 @@ def _robot_file(spec: CampaignSpec, task: RunTask, folder: Path) -> Path | None:
         return None
     import yaml
 
-    from ..config import robot_path
+    from missionbot.config.robot import robot_path
 
     data = yaml.safe_load(robot_path(spec.robot).read_text())
     data["can"]["eds"] = str((robot_path(spec.robot).parent / data["can"].get("eds", "gen4.eds")).resolve())

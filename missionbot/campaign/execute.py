@@ -14,9 +14,11 @@ from pathlib import Path
 
 import yaml
 
-from ..trials.footprint import FootprintChecker
-from . import invariants
-from .spec import CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenario, mission_file, random_plots_yaml
+from missionbot.trials.footprint import FootprintChecker
+from missionbot.campaign import invariants
+from missionbot.campaign.spec import (
+    CampaignSpec, RandomPlots, RunTask, apply_params, draw_scenario, mission_file, random_plots_yaml,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -81,7 +83,7 @@ def job_for(spec: CampaignSpec, task: RunTask, code_version: str = "") -> RunJob
 def _robot_texts(spec: CampaignSpec):
     if not spec.robot:
         return None, None
-    from ..config import load_robot, robot_path
+    from missionbot.config.robot import load_robot, robot_path
 
     path, robot = robot_path(spec.robot), load_robot(spec.robot)
     return path.read_text(), (robot.can.eds, robot.eds_path.read_text())
@@ -107,12 +109,12 @@ def write_files(files: RunFiles, folder: Path) -> dict[str, Path]:
 
 def execute(job: RunJob, keep: Path | None = None) -> dict:
     """Run one job; ``keep``: a folder for its files and a recording (a violation's replay)."""
-    from ..config import load_robot
-    from ..mission import load_mission
-    from ..run import RunOptions, run_mission
-    from ..scenario import load_scenario
-    from ..sim.pad import load_pad_script
-    from .version import VersionMismatch, code_version
+    from missionbot.config.robot import load_robot
+    from missionbot.config.mission import load_mission
+    from missionbot.wiring.run import RunOptions, run_mission
+    from missionbot.config.scenario import load_scenario
+    from missionbot.sim.pad import load_pad_script
+    from missionbot.campaign.version import VersionMismatch, code_version
 
     files = job.files
     taps, observer = invariants.start_taps()

@@ -15,7 +15,7 @@ import logging
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from ..trials import frame_check
+from missionbot.trials import frame_check
 
 logger = logging.getLogger(__name__)
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from .invariants import PLACE_FLAGS, kind_of
+from missionbot.campaign.invariants import PLACE_FLAGS, kind_of
 
 logger = logging.getLogger(__name__)
 

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
-from ..config import load_robot
-from ..scenario import FaultName
-from ..yamlsource import ConfigError, LocatedDict, LocatedList, bind, load_yaml
+from missionbot.config.robot import load_robot
+from missionbot.config.scenario import FaultName
+from missionbot.config.yamlsource import ConfigError, LocatedDict, LocatedList, bind, load_yaml
 
 logger = logging.getLogger(__name__)
 
@@ -156,7 +156,7 @@ STUCK_MARGIN_S = 30.0  # stuck_s must exceed the longest measurement or wait by 
 
 
 def _longest_task_s(spec: CampaignSpec, path) -> float:
-    from ..mission import load_mission
+    from missionbot.config.mission import load_mission
 
     longest = 0.0
     for item in spec.missions:
@@ -184,7 +184,7 @@ def _check_plots_fit(cfg: RandomPlots, path, at, where) -> None:
 
 def mission_file(spec_path: str | Path, name: str) -> Path | None:
     """A mission named in a campaign: beside the campaign file, from here, or in the package."""
-    from ..config import PACKAGE_ROOT
+    from missionbot.config.robot import PACKAGE_ROOT
 
     for candidate in (Path(spec_path).parent / name, Path(name), PACKAGE_ROOT / name):
         if candidate.is_file():
@@ -307,9 +307,9 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_pla
 def _plot_checkers(cfg: RandomPlots, poly, keep_outs):
     """(plot_fits(x, y, heading_deg): the default robot can park there and approach it, plan_fits(plots):
     every leg of their plan from the start fits), the planner's checks."""
-    from ..behaviors.controllers import planner_for
-    from ..mission import Mission, Task, Waypoint, compass_deg_to_yaw
-    from ..scenario import Scenario
+    from missionbot.behaviors.controllers import planner_for
+    from missionbot.config.mission import Mission, Task, Waypoint, compass_deg_to_yaw
+    from missionbot.config.scenario import Scenario
 
     robot = load_robot()
     rects = tuple(((x, y), (x + w, y), (x + w, y + h), (x, y + h)) for x, y, w, h in keep_outs)

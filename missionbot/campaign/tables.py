@@ -7,7 +7,7 @@ import logging
 import os
 from pathlib import Path
 
-from .invariants import kind_of, reported_radius95
+from missionbot.campaign.invariants import kind_of, reported_radius95
 
 logger = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parent.parent
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
     """``<version>+<digest of the package's .py, .yaml and .eds files>``: equal only for the same code."""
-    from .. import __version__
+    from missionbot import __version__
 
     digest = hashlib.sha256()
     for path in sorted(PACKAGE.rglob("*")):
@@ -29,7 +29,7 @@ def code_version() -> str:
 def spec_hash(spec) -> str:
     """A digest of what the spec asks for: its fields and the texts of its mission and robot files
     (not where the spec file lies, so a copied spec is the same campaign)."""
-    from .spec import mission_file
+    from missionbot.campaign.spec import mission_file
 
     content = {k: v for k, v in vars(spec).items() if k != "source"}
     texts = []
@@ -38,7 +38,7 @@ def spec_hash(spec) -> str:
             path = mission_file(spec.source, item)
             texts.append(path.read_text() if path else item)
     if spec.robot:
-        from ..config import robot_path
+        from missionbot.config.robot import robot_path
 
         texts.append(robot_path(spec.robot).read_text())
     blob = json.dumps([content, texts], sort_keys=True, default=str)

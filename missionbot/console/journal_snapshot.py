@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from ..snapshot import DriveView, Localisation, PlotView, Snapshot
+from missionbot.snapshot import DriveView, Localisation, PlotView, Snapshot
 
 logger = logging.getLogger(__name__)
 
@@ -16,7 +16,7 @@ def snapshot_of_journal(facts: dict) -> Snapshot:
         done[m["waypoint_id"]] = m
     waypoints, boundary = [], ()
     try:
-        from ..mission import load_mission
+        from missionbot.config.mission import load_mission
 
         mission = load_mission(run["source"])
         waypoints = [(w.id, w.x, w.y) for w in mission.waypoints]

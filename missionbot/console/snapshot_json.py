@@ -1,8 +1,9 @@
 """A Snapshot back from its JSON (the live summary file, `missionbot status`, `missionbot console`)."""
 from __future__ import annotations
 
-from ..snapshot import (Closure, DriveView, FaultView, Hold, Localisation, NodeView, PlotView, PoseView,
-                        RunningFit, Snapshot)
+from missionbot.snapshot import (
+    Closure, DriveView, FaultView, Hold, Localisation, NodeView, PlotView, PoseView, RunningFit, Snapshot,
+)
 
 
 def _tuple2(rows) -> tuple:

@@ -15,7 +15,7 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
-from . import format as fmt
+from missionbot.console import format as fmt
 
 logger = logging.getLogger(__name__)
 

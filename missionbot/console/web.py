@@ -17,9 +17,9 @@ import time
 
 from fastapi import Request  # at module level: FastAPI resolves the handlers' annotations here
 
-from ..snapshot import SnapshotBus
-from . import format as fmt
-from .field_svg import field_svg
+from missionbot.snapshot import SnapshotBus
+from missionbot.console import format as fmt
+from missionbot.console.field_svg import field_svg
 
 logger = logging.getLogger(__name__)
 
@@ -275,9 +275,9 @@ class JournalFeed:
             self.poll()
 
     def poll(self) -> None:
-        from ..cli_console import status_of
-        from .snapshot_json import snapshot_from_json
-        from .journal_snapshot import snapshot_of_journal
+        from missionbot.console.status import status_of
+        from missionbot.console.snapshot_json import snapshot_from_json
+        from missionbot.console.journal_snapshot import snapshot_of_journal
 
         try:
             facts = status_of(self.db)

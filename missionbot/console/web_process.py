@@ -103,8 +103,8 @@ class _PipeInputs:
 
 
 def _serve(conn, host: str, port: int, token: str | None, control: bool) -> None:
-    from ..snapshot import SnapshotBus
-    from .web import WebConsole
+    from missionbot.snapshot import SnapshotBus
+    from missionbot.console.web import WebConsole
 
     bus, lock = SnapshotBus(), threading.Lock()
     web = WebConsole(bus, host, port, token=token, control=control, inputs=_PipeInputs(conn, lock))

@@ -26,8 +26,8 @@ from typing import Callable
 
 import can
 
-from ..messages import CanCounters, FaultKind
-from .can_errors import ErrorClass, Episodes, classify, is_tx_queue_full
+from missionbot.messages import CanCounters, FaultKind
+from missionbot.drivers.can_errors import ErrorClass, Episodes, classify, is_tx_queue_full
 
 logger = logging.getLogger(__name__)
 

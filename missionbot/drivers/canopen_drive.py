@@ -14,14 +14,14 @@ import time
 import can
 import canopen
 
-from .. import gen4_objects as g4
-from ..config import RobotConfig
-from ..fsm import cia402, nmt
-from ..kinematics import body_to_wheels, saturate, wheel_speed_to_motor_rpm
-from ..messages import DriveCommand, Fault, FaultKind, Side
-from .can_link import CanLink
-from .gen4_node import BringUpError, DriveNode
-from .node_recovery import NodeRecovery
+from missionbot.drivers import gen4_objects as g4
+from missionbot.config.robot import RobotConfig
+from missionbot.fsm import cia402, nmt
+from missionbot.drivers.kinematics import body_to_wheels, saturate, wheel_speed_to_motor_rpm
+from missionbot.messages import DriveCommand, Fault, FaultKind, Side
+from missionbot.drivers.can_link import CanLink
+from missionbot.drivers.gen4_node import BringUpError, DriveNode
+from missionbot.drivers.node_recovery import NodeRecovery
 
 logger = logging.getLogger(__name__)
 

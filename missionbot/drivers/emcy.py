@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from canopen.emcy import EmcyError
 
-from ..gen4_objects import sevcon_fault_text
-from ..messages import EmcyReport
+from missionbot.drivers.gen4_objects import sevcon_fault_text
+from missionbot.messages import EmcyReport
 
 _REGISTER_BITS = ["generic", "current", "voltage", "temperature", "communication", "profile", "reserved",
                   "manufacturer"]

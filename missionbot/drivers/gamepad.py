@@ -9,8 +9,8 @@ import errno
 import logging
 from dataclasses import dataclass, field
 
-from ..config import PadConfig
-from ..messages import DriveCommand
+from missionbot.config.robot import PadConfig
+from missionbot.messages import DriveCommand
 
 logger = logging.getLogger(__name__)
 

@@ -11,13 +11,13 @@ import threading
 
 import canopen
 
-from .. import gen4_objects as g4
-from ..config import CanConfig, Geometry, NodeConfig
-from ..fsm import cia402, nmt
-from ..kinematics import motor_rpm_to_wheel_speed
-from ..messages import EmcyReport, Fault, FaultKind, PowerReading, Side, WheelFeedback
-from .emcy import decode_emcy
-from .pdo_layout import pdo_layout
+from missionbot.drivers import gen4_objects as g4
+from missionbot.config.robot import CanConfig, Geometry, NodeConfig
+from missionbot.fsm import cia402, nmt
+from missionbot.drivers.kinematics import motor_rpm_to_wheel_speed
+from missionbot.messages import EmcyReport, Fault, FaultKind, PowerReading, Side, WheelFeedback
+from missionbot.drivers.emcy import decode_emcy
+from missionbot.drivers.pdo_layout import pdo_layout
 
 logger = logging.getLogger(__name__)
 

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import serial
 
-from ..estimation.geodesy import LocalFrame
-from ..messages import FixQuality, GpsFix, GpsVelocity
-from .nmea import NmeaFramer, NmeaParser, ParsedGga, ParsedVelocity
+from missionbot.geodesy import LocalFrame
+from missionbot.messages import FixQuality, GpsFix, GpsVelocity
+from missionbot.drivers.nmea import NmeaFramer, NmeaParser, ParsedGga, ParsedVelocity
 
 logger = logging.getLogger(__name__)
 

@@ -11,7 +11,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-from ..messages import ImuReading, wrap_angle as wrap
+from missionbot.messages import ImuReading, wrap_angle as wrap
 
 logger = logging.getLogger(__name__)
 

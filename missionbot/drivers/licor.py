@@ -14,7 +14,7 @@ import math
 
 import serial
 
-from ..messages import GasReading
+from missionbot.messages import GasReading
 
 logger = logging.getLogger(__name__)
 

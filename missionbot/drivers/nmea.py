@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import pynmea2
 
-from ..messages import FixQuality
+from missionbot.messages import FixQuality
 
 logger = logging.getLogger(__name__)
 

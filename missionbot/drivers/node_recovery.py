@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import can
 import canopen
 
-from ..fsm import cia402
-from .gen4_node import BringUpError, DriveNode
+from missionbot.fsm import cia402
+from missionbot.drivers.gen4_node import BringUpError, DriveNode
 
 logger = logging.getLogger(__name__)
 

@@ -14,15 +14,31 @@ import math
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from ..messages import FixQuality, GpsFix, GpsVelocity, Pose, wrap_angle as wrap
-from . import gps_policy as policy
-from .gps_model import GpsErrorModel, error_model, position_rows, restart_bias
-from .kf_update import kalman_update
-from .integrity import Event, GpsIntegrity, HealthLevel, HeadingIntegrity
-from .motion import CHI2_1DOF, MotionModel
-from .radius import CIRCULAR_95, point_covariance, radius95
-from .state import (IBG, IBX, IBY, ISV, ISW, IV, IW, IX, IY, IYAW, N, OFFSETS, EstimatorConfig,
-                    EstimatorHealth, offset_basis, offset_of)
+from missionbot.messages import FixQuality, GpsFix, GpsVelocity, Pose, wrap_angle as wrap
+from missionbot.estimation import gps_policy as policy
+from missionbot.estimation.gps_model import GpsErrorModel, error_model, position_rows, restart_bias
+from missionbot.estimation.kf_update import kalman_update
+from missionbot.estimation.integrity import Event, GpsIntegrity, HealthLevel, HeadingIntegrity
+from missionbot.estimation.motion import CHI2_1DOF, MotionModel
+from missionbot.estimation.radius import CIRCULAR_95, point_covariance, radius95
+from missionbot.estimation.state import (
+    IBG,
+    IBX,
+    IBY,
+    ISV,
+    ISW,
+    IV,
+    IW,
+    IX,
+    IY,
+    IYAW,
+    N,
+    OFFSETS,
+    EstimatorConfig,
+    EstimatorHealth,
+    offset_basis,
+    offset_of,
+)
 
 logger = logging.getLogger(__name__)
 

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..messages import FixQuality
-from .state import IBX, IBY, IX, IY, IYAW, N
+from missionbot.messages import FixQuality
+from missionbot.estimation.state import IBX, IBY, IX, IY, IYAW, N
 
 # (time constant s, share of the fix's variance that is correlated): slow and large for the
 # code-based solutions, small for RTK fixed, whose error is mostly the receiver's own noise.

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..messages import FixQuality
+from missionbot.messages import FixQuality
 
 logger = logging.getLogger(__name__)
 

@@ -7,10 +7,10 @@ import logging
 import math
 from dataclasses import dataclass, field
 
-from ..config import RobotConfig
-from ..messages import GpsFix, GpsVelocity, ImuReading, wrap_angle
-from .ekf import EstimatorConfig, PoseEstimator
-from .odometry import odometry
+from missionbot.config.robot import RobotConfig
+from missionbot.messages import GpsFix, GpsVelocity, ImuReading, wrap_angle
+from missionbot.estimation.ekf import EstimatorConfig, PoseEstimator
+from missionbot.estimation.odometry import odometry
 
 logger = logging.getLogger(__name__)
 

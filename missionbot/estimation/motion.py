@@ -8,10 +8,12 @@ import math
 
 import numpy as np
 
-from ..messages import ImuReading, wrap_angle as wrap
-from .gps_model import propagate_bias
-from .odometry import OdometryReading
-from .state import IBG, IC0, IB2, ISV, ISW, IV, IW, IX, IY, IYAW, N, OFFSETS, offset_basis, offset_of
+from missionbot.messages import ImuReading, wrap_angle as wrap
+from missionbot.estimation.gps_model import propagate_bias
+from missionbot.estimation.odometry import OdometryReading
+from missionbot.estimation.state import (
+    IBG, IC0, IB2, ISV, ISW, IV, IW, IX, IY, IYAW, N, OFFSETS, offset_basis, offset_of,
+)
 
 logger = logging.getLogger(__name__)
 

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..config import Geometry
-from ..messages import WheelFeedback
+from missionbot.config.robot import Geometry
+from missionbot.messages import WheelFeedback
 
 SPEED_NOISE = 0.01  # m/s floor (quantisation of the rpm feedback)
 SLIP_FRACTION = 0.03  # 1-σ of the rim speed lost to slip on soil

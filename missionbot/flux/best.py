@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .fits import LinearFit, RobustFit
-from .hmr import HmrFit
-from .select import HMR, LINEAR, ROBUST
+from missionbot.flux.fits import LinearFit, RobustFit
+from missionbot.flux.hmr import HmrFit
+from missionbot.flux.select import HMR, LINEAR, ROBUST
 
 G_LIMIT = 2.0  # goFlux's default g.limit
 REL_SE_LIMIT = 0.5

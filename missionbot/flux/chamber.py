@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .series import Series, check_series
-from .units import ppb_to_ug_n_per_m3
+from missionbot.flux.series import Series, check_series
+from missionbot.flux.units import ppb_to_ug_n_per_m3
 
 logger = logging.getLogger(__name__)
 

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from .fits import linear_fit
-from .hmr import hmr_fit
+from missionbot.flux.fits import linear_fit
+from missionbot.flux.hmr import hmr_fit
 
 logger = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, stats
 
-from .fits import _as_arrays, gaussian_aic
+from missionbot.flux.fits import _as_arrays, gaussian_aic
 
 logger = logging.getLogger(__name__)
 

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .fits import LinearFit, RobustFit
-from .hmr import HmrFit
+from missionbot.flux.fits import LinearFit, RobustFit
+from missionbot.flux.hmr import HmrFit
 
 logger = logging.getLogger(__name__)
 

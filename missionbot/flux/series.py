@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fits import linear_fit, robust_fit
-from .best import select_best_flux
-from .hmr import hmr_fit
-from .select import HMR, LINEAR, ROBUST, select_kappa_max
+from missionbot.flux.fits import linear_fit, robust_fit
+from missionbot.flux.best import select_best_flux
+from missionbot.flux.hmr import hmr_fit
+from missionbot.flux.select import HMR, LINEAR, ROBUST, select_kappa_max
 
 logger = logging.getLogger(__name__)
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import logging
 
-from .tables import make_machine, mermaid, trigger_between
+from missionbot.fsm.tables import make_machine, mermaid, trigger_between
 
 logger = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import logging
 
-from .tables import make_machine, mermaid
+from missionbot.fsm.tables import make_machine, mermaid
 
 logger = logging.getLogger(__name__)
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from ..messages import Pose
+from missionbot.messages import Pose
 
 
 @dataclass(frozen=True)

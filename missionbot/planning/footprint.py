@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from ..messages import Pose
+from missionbot.messages import Pose
 
 
 @dataclass(frozen=True)

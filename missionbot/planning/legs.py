@@ -10,12 +10,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 
-from ..messages import Pose
-from .controllers import Controllers, Via
-from .field import Field
-from .footprint import Footprint
-from .graph import VisibilityGraph
-from .rollout import Rollout, roll
+from missionbot.messages import Pose
+from missionbot.planning.controllers import Controllers, Via
+from missionbot.planning.field import Field
+from missionbot.planning.footprint import Footprint
+from missionbot.planning.graph import VisibilityGraph
+from missionbot.planning.rollout import Rollout, roll
 
 logger = logging.getLogger(__name__)
 

@@ -9,12 +9,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..messages import Pose
-from .field import Field, Plot
-from .controllers import Controllers
-from .footprint import Footprint
-from .legs import STAGING_CHOICES_M, Leg, LegPlanner, Target
-from .order import route_length, shortest_order
+from missionbot.messages import Pose
+from missionbot.planning.field import Field, Plot
+from missionbot.planning.controllers import Controllers
+from missionbot.planning.footprint import Footprint
+from missionbot.planning.legs import STAGING_CHOICES_M, Leg, LegPlanner, Target
+from missionbot.planning.order import route_length, shortest_order
 
 logger = logging.getLogger(__name__)
 
@@ -85,7 +85,7 @@ class MissionPlanner:
         return out
 
     def _plot_problem(self, wp) -> str | None:
-        from .rollout import roll
+        from missionbot.planning.rollout import roll
 
         target = target_of(wp)
         exclude = frozenset({wp.id})
@@ -187,7 +187,7 @@ def refuse_unplanned(mission, plan: Plan) -> Plan:
 
 
 def _refuse(mission, problems: list[Problem]) -> None:
-    from ..yamlsource import ConfigError
+    from missionbot.config.yamlsource import ConfigError
 
     if problems:
         p = problems[0]

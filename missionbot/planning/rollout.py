@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..messages import Pose, Status
+from missionbot.messages import Pose, Status
 
 DT = 0.05  # s: the control rate (20 Hz)
 

@@ -19,8 +19,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..messages import Side
-from . import viewer
+from missionbot.messages import Side
+from missionbot.record import viewer
 
 logger = logging.getLogger(__name__)
 

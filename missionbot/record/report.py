@@ -72,7 +72,7 @@ def plot(summary: dict, recording: Path | None, png: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .recorder import read_recording
+    from missionbot.record.recorder import read_recording
 
     curves = [wp for wp in summary["waypoints"] if (wp.get("flux") or {}).get("curve", {}).get("t_s")]
     fig = plt.figure(figsize=(13 if curves else 8, 8))
@@ -122,7 +122,7 @@ def plot(summary: dict, recording: Path | None, png: Path) -> None:
 def recording_waypoints(recording: Path | None) -> dict[str, tuple[float, float]]:
     if recording is None:
         return {}
-    from .recorder import read_recording
+    from missionbot.record.recorder import read_recording
 
     out = {}
     for row in read_recording(recording).get("/world/waypoints", []):

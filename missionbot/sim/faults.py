@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import logging
 
-from ..scenario import FaultSpec
-from . import gen4
-from .robot import SimRobot
+from missionbot.config.scenario import FaultSpec
+from missionbot.sim import gen4
+from missionbot.sim.robot import SimRobot
 
 logger = logging.getLogger(__name__)
 

@@ -15,7 +15,7 @@ import math
 import random
 from dataclasses import dataclass
 
-from ..scenario import GasSpec
+from missionbot.config.scenario import GasSpec
 
 logger = logging.getLogger(__name__)
 
@@ -59,7 +59,7 @@ class SimGasAnalyzer:
         self.soil = None  # the diffusion arm: this closure's soil column (sim/soil.py, imported only then)
         self.line = None
         if spec.soil == "diffusion":
-            from .soil import AnalyzerLine
+            from missionbot.sim.soil import AnalyzerLine
             d = spec.diffusion
             self.line = AnalyzerLine(d.tubing_lag_s, d.mixing_tau_s, d.noise_ar1, spec.noise_ppb, rng)
         self._last_tick: float | None = None
@@ -118,7 +118,7 @@ class SimGasAnalyzer:
         if chamber_down and not self._closed:
             plot, flux = self.flux_at(x, y)
             if self.line is not None:  # the independent soil: its own pre-closure surface flux is the truth
-                from .soil import SoilChamber
+                from missionbot.sim.soil import SoilChamber
                 self.soil = SoilChamber(self.spec.diffusion, flux, self.spec.ambient_ppb, self.height_m,
                                         self.temperature_k, self.pressure_pa, self.rng)
                 self.soil.close()

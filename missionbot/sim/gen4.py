@@ -14,13 +14,21 @@ from typing import Protocol
 
 import can
 
-from ..config import Geometry, SimMotorConfig
-from . import power_stage as ps
-from .bus import SimCanHub
-from .motor import DriveTrain
-from .object_dictionary import ObjectDictionary, OdError
-from .sdo_server import (ABORT_DEVICE_STATE, ABORT_LOCAL_CONTROL, ABORT_NO_OBJECT, ABORT_NO_SUBINDEX,
-                         ABORT_READ_ONLY, ABORT_WRITE_ONLY, SdoAbort, SdoServer)
+from missionbot.config.robot import Geometry, SimMotorConfig
+from missionbot.sim import power_stage as ps
+from missionbot.sim.bus import SimCanHub
+from missionbot.sim.motor import DriveTrain
+from missionbot.sim.object_dictionary import ObjectDictionary, OdError
+from missionbot.sim.sdo_server import (
+    ABORT_DEVICE_STATE,
+    ABORT_LOCAL_CONTROL,
+    ABORT_NO_OBJECT,
+    ABORT_NO_SUBINDEX,
+    ABORT_READ_ONLY,
+    ABORT_WRITE_ONLY,
+    SdoAbort,
+    SdoServer,
+)
 
 logger = logging.getLogger(__name__)
 

@@ -11,8 +11,8 @@ from dataclasses import dataclass, replace
 
 import pynmea2
 
-from ..estimation.geodesy import LocalFrame
-from ..messages import FixQuality, Pose
+from missionbot.geodesy import LocalFrame
+from missionbot.messages import FixQuality, Pose
 
 
 @dataclass(frozen=True)

@@ -4,18 +4,18 @@ from __future__ import annotations
 import logging
 import threading
 
-from ..clock import WallClock
-from ..config import RobotConfig
-from ..estimation.geodesy import LocalFrame
-from ..runtime import Runtime
-from ..scenario import Scenario
-from .gas import SimGasAnalyzer
-from .gps import SimGps
-from .imu import SimImu
-from .pty_port import PtyPort
-from .robot import PHYSICS_RATE_HZ, SimRobot
-from .slcan_pty import SlcanPtyBridge
-from .world import FIELD_DATUM
+from missionbot.runtime.clock import WallClock
+from missionbot.config.robot import RobotConfig
+from missionbot.geodesy import LocalFrame
+from missionbot.runtime.loop import Runtime
+from missionbot.config.scenario import Scenario
+from missionbot.sim.gas import SimGasAnalyzer
+from missionbot.sim.gps import SimGps
+from missionbot.sim.imu import SimImu
+from missionbot.sim.pty_port import PtyPort
+from missionbot.sim.robot import PHYSICS_RATE_HZ, SimRobot
+from missionbot.sim.slcan_pty import SlcanPtyBridge
+from missionbot.sim.world import FIELD_DATUM
 
 logger = logging.getLogger(__name__)
 

@@ -6,7 +6,7 @@ import math
 import random
 import struct
 
-from ..messages import Pose
+from missionbot.messages import Pose
 
 # the device's side of its protocol (3DM-GX3-25 data communications protocol): commands, and the
 # replies it writes — the command byte echoed, big-endian fields, the 62 500 Hz timer, a 16-bit

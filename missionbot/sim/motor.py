@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..config import Geometry, SimMotorConfig
+from missionbot.config.robot import Geometry, SimMotorConfig
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 MOTOR_RESISTANCE_OHM = 0.004

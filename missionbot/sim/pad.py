@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
-from ..config import PadConfig
-from ..yamlsource import ConfigError, bind, load_yaml
+from missionbot.config.robot import PadConfig
+from missionbot.config.yamlsource import ConfigError, bind, load_yaml
 
 EV_SYN, EV_KEY, EV_ABS = 0x00, 0x01, 0x03  # linux/input-event-codes.h
 

@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import logging
 
-from ..config import RobotConfig
-from ..messages import Pose, Side
-from .bus import SimAdapter, SimCanHub
-from .chamber import SimChamber
-from .gen4 import SimGen4
-from .streams import Noise
-from .world import World
+from missionbot.config.robot import RobotConfig
+from missionbot.messages import Pose, Side
+from missionbot.sim.bus import SimAdapter, SimCanHub
+from missionbot.sim.chamber import SimChamber
+from missionbot.sim.gen4 import SimGen4
+from missionbot.sim.streams import Noise
+from missionbot.sim.world import World
 
 logger = logging.getLogger(__name__)
 

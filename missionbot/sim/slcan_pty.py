@@ -13,7 +13,7 @@ import tty
 
 import can
 
-from .bus import SimCanHub
+from missionbot.sim.bus import SimCanHub
 
 logger = logging.getLogger(__name__)
 

@@ -5,8 +5,8 @@ import math
 import random
 from dataclasses import dataclass, field
 
-from ..config import Geometry
-from ..messages import Pose, wrap_angle
+from missionbot.config.robot import Geometry
+from missionbot.messages import Pose, wrap_angle
 
 FIELD_DATUM = (59.6650, 10.7790)  # where the simulated field lies (WGS84) when a mission gives no datum
 

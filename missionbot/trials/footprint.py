@@ -10,7 +10,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..planning.footprint import Footprint
+from missionbot.planning.footprint import Footprint
 
 MAX_KEPT = 5  # texts kept per kind (a long excursion is one violation, not a thousand)
 QUAD_SEGS = 16  # the buffers' arcs: a chord lies inside its arc by r·(1 − cos(π/4/QUAD_SEGS)) < 0.25 % r

@@ -1,0 +1,5 @@
+import sys
+
+from missionbot.cli.main import main
+
+sys.exit(main())

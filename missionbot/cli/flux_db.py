@@ -1,0 +1,88 @@
+"""`missionbot flux --db JOURNAL [--run N] [--dead-band S|auto] [--method M] [--selection R]`:
+the journaled measurements recomputed offline from their kept series (instrument times, values,
+DIAG, H2O) with other settings, as an analyst would; the journal itself is not changed."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sqlite3
+import sys
+from pathlib import Path
+
+from missionbot.behaviors.measure import Sample, compute_flux
+from missionbot.config.robot import load_robot
+from missionbot.config.yamlsource import ConfigError
+
+
+def _dead_band(text: str | None):
+    if text is None or text == "auto":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"--dead-band: seconds or auto, not {text!r}") from None
+    if value < 0:
+        raise ValueError("--dead-band: must not be negative")
+    return value
+
+
+def run(args) -> int:
+    path = Path(args.db)
+    if not path.is_file():
+        print(f"{path}:1: db: no such journal", file=sys.stderr)
+        return 2
+    try:
+        dead_band = _dead_band(args.dead_band)
+        robot = load_robot(args.robot)
+    except ValueError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except ConfigError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    chamber = robot.chamber if args.tubing_lag_s is None else \
+        dataclasses.replace(robot.chamber, tubing_lag_s=args.tubing_lag_s)
+    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    con.row_factory = sqlite3.Row
+    try:
+        run_id = args.run if args.run is not None else con.execute("SELECT MAX(id) FROM runs").fetchone()[0]
+        rows = con.execute("SELECT * FROM measurements WHERE run_id = ? AND gas IS NOT NULL ORDER BY id",
+                           (run_id,)).fetchall()
+        sample_columns = {r[1] for r in con.execute("PRAGMA table_info(samples)")}
+        h2o = "h2o" if "h2o" in sample_columns else "NULL"
+        out = []
+        for row in rows:
+            samples = [Sample(t, instrument, diag, value if value is not None else math.nan, bool(ok),
+                              water if water is not None else math.nan)
+                       for t, instrument, diag, value, ok, water in con.execute(
+                           f"SELECT t, instrument_time, diag, value, ok, {h2o} FROM samples "
+                           "WHERE measurement_id = ? ORDER BY rowid", (row["id"],))]
+            if row["closure_t"] is None or not samples:
+                out.append({"id": row["id"], "waypoint_id": row["waypoint_id"], "status": row["status"],
+                            "error": "no series kept"})
+                continue
+            result = compute_flux(samples, row["closure_t"], chamber, robot.gas, f"{row['mission']}/{row['waypoint_id']}",
+                                  args.selection or robot.gas.selection, dead_band, args.method)
+            out.append({"id": row["id"], "waypoint_id": row["waypoint_id"], "status": row["status"],
+                        "journaled_flux": row["flux"], "flux": result.value, "flux_se": result.se,
+                        "method": result.method, "n": result.n, "dead_band_s": result.dead_band_s,
+                        "mdf": result.mdf, "f_detect": result.f_detect, "flags": list(result.flags),
+                        **({"error": result.error} if result.error else {})})
+    finally:
+        con.close()
+    if not rows:
+        print(f"{path}: run {run_id}: no measurements with an analyzer series", file=sys.stderr)
+    for record in out:
+        if args.json:
+            print(json.dumps(record))
+        elif "error" in record and record.get("flux") is None:
+            print(f"{record['id']:4d} {record['waypoint_id']:12s} {record['status']:11s} error: {record['error']}")
+        else:
+            old = "—" if record["journaled_flux"] is None else f"{record['journaled_flux']:.3f}"
+            print(f"{record['id']:4d} {record['waypoint_id']:12s} {record['status']:11s} journaled {old:>10s}  "
+                  f"now {record['flux']:.3f} ± {record['flux_se']:.3f} {record['method']:14s} n {record['n']:4d} "
+                  f"dead band {record['dead_band_s']:.0f} s  MDF {record['mdf']:.3g}")
+    summary = {"run": run_id, "measurements": len(out), "computed": sum(r.get("flux") is not None for r in out)}
+    print(json.dumps({"summary": summary}) if args.json else "summary: " + json.dumps(summary))
+    return 0

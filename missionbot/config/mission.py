@@ -1,0 +1,379 @@
+"""Mission files (missions/*.yaml) as typed objects, in the local ENU frame.
+
+Headings in the file are compass degrees (0 = north, clockwise, as on a map); inside they become
+ENU yaw in radians (0 = east, counter-clockwise)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Optional
+
+from missionbot.geodesy import LocalFrame
+from missionbot.messages import wrap_angle
+from missionbot.config.yamlsource import ConfigError, LocatedDict, bind, load_yaml
+
+TASK_NAMES = ("lower_chamber", "measure", "raise_chamber", "wait")
+SAME_PLOT_M = 0.01  # waypoints this close are one plot visited again
+
+
+def compass_deg_to_yaw(heading_deg: float) -> float:
+    return wrap_angle(math.radians(90.0 - heading_deg))
+
+
+def yaw_to_compass_deg(yaw: float) -> float:
+    return (90.0 - math.degrees(yaw)) % 360.0
+
+
+@dataclass(frozen=True)
+class Datum:
+    lat: float
+    lon: float
+
+    def validate(self):
+        if not -90.0 <= self.lat <= 90.0:
+            return "lat", "must be within -90..90"
+        if not -180.0 <= self.lon <= 180.0:
+            return "lon", "must be within -180..180"
+        return None
+
+
+FailureRule = Any  # "skip" | "abort" | {retry: N}
+
+
+def _check_rule(rule) -> str | None:
+    if rule in ("skip", "abort"):
+        return None
+    if isinstance(rule, dict) and set(rule) == {"retry"} and isinstance(rule["retry"], int) \
+            and not isinstance(rule["retry"], bool) and 0 <= rule["retry"] <= 10:
+        return None
+    return "must be skip, abort or {retry: N} with N in 0..10"
+
+
+@dataclass(frozen=True)
+class Defaults:
+    speed_mps: float = 1.0
+    tolerance_m: float = 0.05
+    tolerance_deg: float = 2.0
+    measure_s: float = 30.0
+    on_failure: FailureRule = "abort"
+    measure_interrupted: Literal["redo", "continue"] = "redo"
+
+    def validate(self):
+        for key in ("speed_mps", "tolerance_m", "tolerance_deg", "measure_s"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        if self.speed_mps > 2.0:
+            return "speed_mps", "must be at most 2.0 m/s"
+        problem = _check_rule(self.on_failure)
+        return ("on_failure", problem) if problem else None
+
+
+@dataclass(frozen=True)
+class WaypointSpec:
+    id: str
+    heading_deg: float
+    x: Optional[float] = None
+    y: Optional[float] = None
+    lat: Optional[float] = None
+    lon: Optional[float] = None
+    tasks: list[Any] = field(default_factory=list)
+    speed_mps: Optional[float] = None
+    tolerance_m: Optional[float] = None
+    tolerance_deg: Optional[float] = None
+    reverse: bool = False  # back into the pose
+    on_failure: Optional[FailureRule] = None
+
+    def validate(self):
+        if not self.id.strip():
+            return "id", "must not be empty"
+        if self.on_failure is not None:
+            problem = _check_rule(self.on_failure)
+            if problem:
+                return "on_failure", problem
+        if self.speed_mps is not None and self.speed_mps > 2.0:
+            return "speed_mps", "must be at most 2.0 m/s"
+        local = self.x is not None or self.y is not None
+        geodetic = self.lat is not None or self.lon is not None
+        if local and geodetic:
+            return "lat", "give either x/y or lat/lon, not both"
+        if not local and not geodetic:
+            return "x", "missing position: give x/y or lat/lon"
+        if local and (self.x is None or self.y is None):
+            return "y" if self.y is None else "x", "missing key"
+        if geodetic and (self.lat is None or self.lon is None):
+            return "lon" if self.lon is None else "lat", "missing key"
+        if geodetic and not -90.0 <= self.lat <= 90.0:
+            return "lat", "must be within -90..90 (WGS84 degrees)"
+        if geodetic and not -180.0 <= self.lon <= 180.0:
+            return "lon", "must be within -180..180 (WGS84 degrees)"
+        if not 0.0 <= self.heading_deg <= 360.0:
+            return "heading_deg", "must be within 0..360 (compass degrees, 0 = north, clockwise)"
+        for key in ("speed_mps", "tolerance_m", "tolerance_deg"):
+            value = getattr(self, key)
+            if value is not None and value <= 0:
+                return key, "must be positive"
+        return None
+
+
+@dataclass(frozen=True)
+class BoundaryPoint:
+    x: Optional[float] = None
+    y: Optional[float] = None
+    lat: Optional[float] = None
+    lon: Optional[float] = None
+
+    def validate(self):
+        if (self.x is None) != (self.y is None) or (self.lat is None) != (self.lon is None) \
+                or (self.x is None) == (self.lat is None):
+            return "x", "a boundary point is {x, y} or {lat, lon}"
+        if self.lat is not None and not -90.0 <= self.lat <= 90.0:
+            return "lat", "must be within -90..90 (WGS84 degrees)"
+        if self.lon is not None and not -180.0 <= self.lon <= 180.0:
+            return "lon", "must be within -180..180 (WGS84 degrees)"
+        return None
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    name: str
+    waypoints: list[WaypointSpec]
+    datum: Optional[Datum] = None
+    defaults: Defaults = field(default_factory=Defaults)
+    boundary: Optional[list[BoundaryPoint]] = None
+    keep_out: Optional[list[list[BoundaryPoint]]] = None  # polygons the footprint never touches
+    plot_clearance_m: float = 0.5  # every other plot is a disc of this radius the robot keeps off
+    margin_m: float = 0.3  # kept from the boundary, on top of the localisation's 95 % radius
+    order: Literal["as_given", "shortest"] = "as_given"
+
+    def validate(self):
+        if self.plot_clearance_m < 0:
+            return "plot_clearance_m", "must not be negative"
+        if self.margin_m < 0:
+            return "margin_m", "must not be negative"
+        return None
+
+
+@dataclass(frozen=True)
+class Task:
+    kind: str
+    duration_s: float = 0.0  # an adaptive measurement: its max_s (the mission's time estimate takes it)
+    until_se: Optional[float] = None  # adaptive closure: stop when the running flux SE is at most this …
+    until_rel_se: Optional[float] = None  # … or at most this share of the flux
+    min_s: float = 0.0
+
+    @property
+    def adaptive(self) -> bool:
+        return self.until_se is not None or self.until_rel_se is not None
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    id: str
+    x: float
+    y: float
+    yaw: float
+    speed_mps: float
+    tolerance_m: float
+    tolerance_rad: float
+    tasks: tuple[Task, ...]
+    reverse: bool = False
+    retries: int = 0  # failure rule: attempts after the first
+    on_exhausted: str = "abort"  # then: skip | abort
+
+
+@dataclass(frozen=True)
+class Mission:
+    name: str
+    source: str
+    waypoints: tuple[Waypoint, ...]
+    frame: Optional[LocalFrame] = None
+    boundary: Optional[tuple[tuple[float, float], ...]] = None
+    measure_interrupted: str = "redo"
+    keep_outs: tuple[tuple[tuple[float, float], ...], ...] = ()
+    plot_clearance_m: float = 0.5
+    margin_m: float = 0.3
+    order: str = "as_given"
+    lines: dict = field(default_factory=dict, compare=False)  # field -> line in the file, for planning's errors
+
+    def inside(self, x: float, y: float) -> bool:
+        """Point in the field boundary (ray casting); True when there is no boundary."""
+        if not self.boundary:
+            return True
+        inside, points = False, self.boundary
+        for (x1, y1), (x2, y2) in zip(points, points[1:] + points[:1]):
+            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+                inside = not inside
+        return inside
+
+
+def _parse_task(item: Any, file: str, line: int, where: str, defaults: Defaults) -> Task:
+    if isinstance(item, str):
+        if item not in TASK_NAMES:
+            raise ConfigError(file, line, where, f"unknown task {item!r} (known: {', '.join(TASK_NAMES)})")
+        if item == "wait":
+            raise ConfigError(file, line, where, "wait needs a duration: {wait_s: N}")
+        return Task(item, defaults.measure_s if item == "measure" else 0.0)
+    if isinstance(item, dict) and len(item) == 1 and "measure" in item:
+        return _parse_adaptive(item["measure"], file, line, f"{where}.measure")
+    if isinstance(item, dict) and len(item) == 1:
+        (key, value), = item.items()
+        kind = {"measure_s": "measure", "wait_s": "wait"}.get(key)
+        if kind is None:
+            raise ConfigError(file, line, where, f"unknown task {key!r} (known: measure_s, wait_s)")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
+            raise ConfigError(file, line, f"{where}.{key}", "must be a positive number of seconds")
+        return Task(kind, float(value))
+    raise ConfigError(file, line, where, "a task is a name or {measure_s: N} / {wait_s: N} / "
+                                         "{measure: {until: {se, rel_se}, min_s, max_s}}")
+
+
+def _parse_adaptive(spec: Any, file: str, line: int, where: str) -> Task:
+    """``{until: {se: 2.0, rel_se: 0.05}, min_s: 90, max_s: 600}``: an adaptive closure."""
+    if not isinstance(spec, dict):
+        raise ConfigError(file, line, where, "must be {until: {se, rel_se}, min_s, max_s}")
+    unknown = set(spec) - {"until", "min_s", "max_s"}
+    if unknown:
+        raise ConfigError(file, line, f"{where}.{sorted(unknown)[0]}", "unknown key (known: until, min_s, max_s)")
+    until = spec.get("until")
+    if not isinstance(until, dict) or not until or set(until) - {"se", "rel_se"}:
+        raise ConfigError(file, line, f"{where}.until", "must be {se: S} and/or {rel_se: R}")
+
+    def number(value, field, positive=True):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (positive and value <= 0):
+            raise ConfigError(file, line, f"{where}.{field}", "must be a positive number")
+        return float(value)
+
+    se = number(until["se"], "until.se") if "se" in until else None
+    rel = number(until["rel_se"], "until.rel_se") if "rel_se" in until else None
+    min_s = number(spec.get("min_s", 60), "min_s")
+    max_s = number(spec.get("max_s", 600), "max_s")
+    if max_s < min_s:
+        raise ConfigError(file, line, f"{where}.max_s", f"must be at least min_s ({min_s:g})")
+    return Task("measure", max_s, se, rel, min_s)
+
+
+def load_mission(path: str | Path) -> Mission:
+    path = Path(path)
+    data = load_yaml(path)
+    spec: MissionSpec = bind(MissionSpec, data, path)
+    file = str(path)
+    if not spec.waypoints:
+        raise ConfigError(file, data.line_of("waypoints"), "waypoints", "a mission needs at least one waypoint")
+    frame = LocalFrame(spec.datum.lat, spec.datum.lon) if spec.datum else None
+    seen: set[str] = set()
+    waypoints = []
+    for i, (wp, raw) in enumerate(zip(spec.waypoints, data["waypoints"])):
+        line = data["waypoints"].line_of(i)
+        where = f"waypoints[{i}]"
+        raw_lines = raw if isinstance(raw, LocatedDict) else LocatedDict()
+        if wp.id in seen:
+            raise ConfigError(file, raw_lines.line_of("id"), f"{where}.id", f"duplicate waypoint id {wp.id!r}")
+        seen.add(wp.id)
+        if wp.lat is not None:
+            if frame is None:
+                raise ConfigError(file, raw_lines.line_of("lat"), f"{where}.lat", "lat/lon needs a datum")
+            x, y = frame.to_local(wp.lat, wp.lon)
+        else:
+            x, y = wp.x, wp.y
+        task_lines = raw.get("tasks") if isinstance(raw, dict) else None
+        tasks = tuple(
+            _parse_task(t, file, task_lines.line_of(k) if hasattr(task_lines, "line_of") else line,
+                        f"{where}.tasks[{k}]", spec.defaults)
+            for k, t in enumerate(wp.tasks))
+        rule = wp.on_failure if wp.on_failure is not None else spec.defaults.on_failure
+        retries = rule["retry"] if isinstance(rule, dict) else 0
+        exhausted = "skip" if rule == "skip" else "abort"
+        waypoints.append(Waypoint(
+            wp.id, x, y, compass_deg_to_yaw(wp.heading_deg), wp.speed_mps or spec.defaults.speed_mps,
+            wp.tolerance_m or spec.defaults.tolerance_m,
+            math.radians(wp.tolerance_deg or spec.defaults.tolerance_deg), tasks, wp.reverse, retries, exhausted))
+        _check_task_order(file, task_lines.line_of(0) if hasattr(task_lines, "line_of") and wp.tasks else line,
+                          f"{where}.tasks", tasks)
+    boundary = _boundary(spec, data, frame, file)
+    if boundary is not None:
+        for i, wp in enumerate(waypoints):
+            if not Mission("", file, (), None, boundary).inside(wp.x, wp.y):
+                raise ConfigError(file, data["waypoints"].line_of(i), f"waypoints[{i}]",
+                                  f"{wp.id} lies outside the field boundary")
+    keep_outs = _keep_outs(spec, data, frame, file)
+    lines = {f"waypoints[{i}]": data["waypoints"].line_of(i) for i in range(len(waypoints))}
+    lines |= {key: data.line_of(key) for key in ("boundary", "keep_out", "plot_clearance_m", "margin_m", "order")
+              if key in data}
+    _check_plot_places(file, lines, waypoints, keep_outs, spec.plot_clearance_m)
+    return Mission(spec.name, file, tuple(waypoints), frame, boundary, spec.defaults.measure_interrupted,
+                   keep_outs, spec.plot_clearance_m, spec.margin_m, spec.order, lines)
+
+
+def _keep_outs(spec: MissionSpec, data, frame, file: str):
+    out = []
+    for k, polygon in enumerate(spec.keep_out or []):
+        raw = data["keep_out"][k] if isinstance(data["keep_out"][k], list) else None
+        line = data["keep_out"].line_of(k)
+        if len(polygon) < 3:
+            raise ConfigError(file, line, f"keep_out[{k}]", "a keep-out polygon needs at least 3 points")
+        points = []
+        for i, p in enumerate(polygon):
+            if p.lat is not None:
+                if frame is None:
+                    raise ConfigError(file, raw.line_of(i) if raw is not None else line, f"keep_out[{k}][{i}]",
+                                      "lat/lon needs a datum")
+                points.append(frame.to_local(p.lat, p.lon))
+            else:
+                points.append((p.x, p.y))
+        out.append(tuple(points))
+    return tuple(out)
+
+
+def _check_plot_places(file: str, lines: dict, waypoints: list, keep_outs: tuple, clearance: float) -> None:
+    """A plot inside a keep-out, or closer than plot_clearance_m to another plot, is refused."""
+    for i, wp in enumerate(waypoints):
+        where = f"waypoints[{i}]"
+        for k, polygon in enumerate(keep_outs):
+            if Mission("", file, (), None, polygon).inside(wp.x, wp.y):
+                raise ConfigError(file, lines[where], where, f"{wp.id} lies inside keep_out[{k}]")
+        for j, other in enumerate(waypoints[:i]):
+            distance = math.hypot(wp.x - other.x, wp.y - other.y)
+            if not wp.tasks or not other.tasks:
+                continue  # a waypoint without tasks (a parking spot) is no plot
+            if distance < SAME_PLOT_M:
+                continue  # the same plot again (a series through the day)
+            if distance < clearance:
+                raise ConfigError(file, lines[where], where,
+                                  f"{wp.id} is {distance:.2f} m from plot {other.id}, closer than "
+                                  f"plot_clearance_m ({clearance} m)")
+
+
+def _check_task_order(file: str, line: int, where: str, tasks: tuple[Task, ...]) -> None:
+    """The chamber must be down to measure, and up again before the robot leaves."""
+    down = False
+    for task in tasks:
+        if task.kind == "lower_chamber":
+            if down:
+                raise ConfigError(file, line, where, "lower_chamber twice without raise_chamber")
+            down = True
+        elif task.kind == "raise_chamber":
+            if not down:
+                raise ConfigError(file, line, where, "raise_chamber without lower_chamber before it")
+            down = False
+        elif task.kind == "measure" and not down:
+            raise ConfigError(file, line, where, "measure needs lower_chamber before it")
+    if down:
+        raise ConfigError(file, line, where, "the chamber is left down: end with raise_chamber")
+
+
+def _boundary(spec: MissionSpec, data, frame, file: str):
+    if spec.boundary is None:
+        return None
+    line = data.line_of("boundary")
+    if len(spec.boundary) < 3:
+        raise ConfigError(file, line, "boundary", "a boundary needs at least 3 points")
+    points = []
+    for i, p in enumerate(spec.boundary):
+        if p.lat is not None:
+            if frame is None:
+                raise ConfigError(file, data["boundary"].line_of(i), f"boundary[{i}]", "lat/lon needs a datum")
+            points.append(frame.to_local(p.lat, p.lon))
+        else:
+            points.append((p.x, p.y))
+    return tuple(points)

@@ -1,0 +1,181 @@
+"""Scenario files (simulation only): start pose, error models and timed fault injections."""
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Optional
+
+from missionbot.messages import Pose, Side
+from missionbot.config.mission import compass_deg_to_yaw
+from missionbot.config.yamlsource import ConfigError, bind, load_yaml
+
+logger = logging.getLogger(__name__)
+
+FaultName = Literal["heartbeat_loss", "master_loss", "emcy", "can_rx_error", "bus_off", "feedback_loss",
+                    "gps_jump", "gps_dropout", "gps_quality", "nmea_corruption", "imu_stop", "imu_corruption",
+                    "pad_loss", "gas_dropout", "gas_diag", "gas_restart", "drive_disable", "controller_reboot",
+                    "can_garbage", "gas_stall", "test_truth_offset"]  # the last for tests of the campaign's invariant checks
+GpsModel = Literal["standalone", "dgps", "rtk_float", "rtk_fixed", "perfect"]
+NEEDS_NODE = {"heartbeat_loss", "emcy", "feedback_loss", "drive_disable", "controller_reboot"}
+NEEDS_DURATION = {"gps_dropout", "imu_stop", "gas_dropout", "gas_diag", "drive_disable", "can_garbage", "gas_stall"}
+
+
+@dataclass(frozen=True)
+class StartSpec:
+    x: float = 0.0
+    y: float = 0.0
+    heading_deg: float = 90.0  # compass degrees
+
+    @property
+    def pose(self) -> Pose:
+        return Pose(self.x, self.y, compass_deg_to_yaw(self.heading_deg))
+
+
+@dataclass(frozen=True)
+class GpsSpec:
+    model: GpsModel = "rtk_fixed"
+    rate_hz: float = 5.0
+    hdop: Optional[float] = None  # overrides the model's HDOP; the receiver's errors scale with it
+
+    def validate(self):
+        if self.hdop is not None and not 0.5 <= self.hdop <= 50.0:
+            return "hdop", "must be within 0.5..50"
+        return None
+
+
+@dataclass(frozen=True)
+class ImuSpec:
+    compass_offset_deg: float = 0.0
+    rate_hz: float = 100.0
+
+
+@dataclass(frozen=True)
+class WheelsSpec:
+    slip: float = 0.0
+
+    def validate(self):
+        if not 0.0 <= self.slip < 0.5:
+            return "slip", "must be within 0..0.5"
+        return None
+
+
+@dataclass(frozen=True)
+class DiffusionSoilSpec:
+    """The independent soil (sim/soil.py): a 1-D column of soil air with N2O production decaying
+    with depth and diffusion, the chamber headspace its upper boundary. Each closure draws its own
+    soil: every parameter marked (±) is multiplied by a log-normal factor of spread ``soil_spread``."""
+
+    depth_m: float = 0.3
+    cells: int = 30
+    diffusivity_m2_s: float = 2.0e-6  # effective soil-gas diffusivity D_s (±)
+    air_porosity: float = 0.2  # air-filled pore space (±)
+    production_depth_m: float = 0.05  # e-folding depth of production (±)
+    leak_per_s: float = 1.0e-4  # headspace exchanged with ambient air through the seal, per s (±)
+    warming_k: float = 3.0  # chamber air warming over the closure (drawn within 2..5 K with spread)
+    warming_tau_s: float = 300.0
+    h2o_ppm: float = 11800.0  # headspace water vapour at closure, rising by h2o_rise_ppm
+    h2o_rise_ppm: float = 3000.0
+    h2o_tau_s: float = 400.0
+    ebullition_per_h: float = 0.5  # ebullition-like steps (Poisson) while closed, each ±ebullition_ppb
+    ebullition_ppb: float = 3.0
+    noise_ar1: float = 0.7  # AR(1) coefficient of the analyzer noise at 1 s (σ = gas.noise_ppb)
+    tubing_lag_s: float = 8.0  # transport delay of the tubing
+    mixing_tau_s: float = 4.0  # first-order mixing of the analyzer's cell
+    soil_spread: float = 0.3
+
+    def validate(self):
+        for key in ("depth_m", "diffusivity_m2_s", "air_porosity", "production_depth_m", "warming_tau_s",
+                    "h2o_tau_s", "mixing_tau_s"):
+            if getattr(self, key) <= 0:
+                return key, "must be positive"
+        if self.cells < 5:
+            return "cells", "at least 5"
+        if not 0.0 <= self.noise_ar1 < 1.0:
+            return "noise_ar1", "must be within 0..1"
+        if self.leak_per_s < 0 or self.tubing_lag_s < 0 or self.ebullition_per_h < 0 or self.soil_spread < 0:
+            return "leak_per_s", "leak, lag, ebullition rate and spread must not be negative"
+        return None
+
+
+@dataclass(frozen=True)
+class GasSpec:
+    """The simulated analyzer and the soil under each plot: true N2O fluxes in µg N2O-N m⁻² h⁻¹
+    by waypoint id (``default_flux`` elsewhere), the HMR curvature κ of the headspace."""
+
+    ambient_ppb: float = 335.0
+    noise_ppb: float = 0.4
+    drift_ppb_per_h: float = 0.0
+    default_flux: float = 20.0
+    kappa_per_h: float = 1.0
+    fluxes: dict[str, float] = field(default_factory=dict)
+    clock_offset_s: float = 0.0  # the analyzer's clock ahead of the robot's
+    clock_drift_ppm: float = 0.0
+    soil: Literal["hmr", "diffusion"] = "hmr"  # hmr: the headspace follows the HMR formula (a sanity arm)
+    diffusion: DiffusionSoilSpec = field(default_factory=DiffusionSoilSpec)
+
+    def validate(self):
+        if self.ambient_ppb <= 0:
+            return "ambient_ppb", "must be positive"
+        if self.noise_ppb < 0:
+            return "noise_ppb", "must not be negative"
+        if self.kappa_per_h <= 0:
+            return "kappa_per_h", "must be positive (the HMR model needs κ > 0)"
+        return None
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    at_s: float
+    kind: FaultName
+    node: Optional[Side] = None
+    duration_s: Optional[float] = None
+    fault: Optional[Literal["overtemperature", "rpdo_timeout", "generic"]] = None
+    dx_m: float = 0.0
+    dy_m: float = 0.0
+    rate: float = 0.0
+    quality: Optional[GpsModel] = None  # gps_quality: the receiver's fix (and error model) changes
+
+    def validate(self):
+        if self.at_s < 0:
+            return "at_s", "must not be negative"
+        if self.kind in NEEDS_NODE and self.node is None:
+            return "node", f"{self.kind} needs node: left or right"
+        if self.kind == "emcy" and self.fault is None:
+            return "fault", "emcy needs fault: overtemperature, rpdo_timeout or generic"
+        if self.duration_s is not None and self.duration_s <= 0:
+            return "duration_s", "must be positive"
+        if self.kind in NEEDS_DURATION and self.duration_s is None:
+            return "duration_s", f"{self.kind} needs duration_s"
+        if self.kind == "can_garbage" and not 0.0 < self.rate <= 2000.0:
+            return "rate", "can_garbage needs rate: frames per second, within 0..2000"
+        if self.kind in ("nmea_corruption", "imu_corruption") and not 0.0 < self.rate <= 0.5:
+            return "rate", "byte corruption rate must be within 0..0.5 (e.g. 0.01)"
+        if self.kind == "gps_quality" and self.quality is None:
+            return "quality", "gps_quality needs quality: standalone, dgps, rtk_float or rtk_fixed"
+        if self.kind in ("gps_jump", "test_truth_offset") and not (self.dx_m or self.dy_m):
+            return "dx_m", "a gps_jump needs dx_m and/or dy_m"
+        return None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    start: StartSpec = field(default_factory=StartSpec)
+    gps: GpsSpec = field(default_factory=GpsSpec)
+    imu: ImuSpec = field(default_factory=ImuSpec)
+    wheels: WheelsSpec = field(default_factory=WheelsSpec)
+    gas: GasSpec = field(default_factory=GasSpec)
+    faults: list[FaultSpec] = field(default_factory=list)
+    pad: Optional[str] = None  # the pad script an operator plays in it, beside this file
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    data = load_yaml(path)
+    scenario = bind(Scenario, data, path)
+    if scenario.pad is None:
+        return scenario
+    pad = Path(path).parent / scenario.pad
+    if not pad.is_file():
+        raise ConfigError(path, data.line_of("pad"), "pad", f"no such pad script: {pad}")
+    return dataclasses.replace(scenario, pad=str(pad))

@@ -1,0 +1,90 @@
+"""The facts of a run from its journal and live file, and `missionbot status`'s text of them."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from missionbot.console import format as fmt
+from missionbot.console.live import LIVE_STALE_S, live_path
+from missionbot.console.snapshot_json import snapshot_from_json
+
+
+def status_of(db: str, run: int | None = None) -> dict:
+    """The facts of a run: the journal's record, its progress, its plots, and the live snapshot."""
+    import sqlite3
+
+    uri = f"file:{Path(db).resolve()}?mode=ro"
+    con = sqlite3.connect(uri, uri=True)
+    con.row_factory = sqlite3.Row
+    try:
+        row = con.execute("SELECT * FROM runs WHERE id = ?", (run,)).fetchone() if run is not None else \
+            con.execute("SELECT * FROM runs ORDER BY id DESC LIMIT 1").fetchone()
+        if row is None:
+            raise LookupError(f"{db}: no run {run}" if run is not None else f"{db}: no run yet")
+        info = dict(row)
+        progress = con.execute("SELECT * FROM progress WHERE mission = ?", (info["mission"],)).fetchone()
+        chain, rid = [], info["id"]
+        while rid is not None and rid not in chain:
+            chain.append(rid)
+            parent = con.execute("SELECT resumed_from FROM runs WHERE id = ?", (rid,)).fetchone()
+            rid = parent[0] if parent else None
+        marks = ",".join("?" * len(chain))
+        plots = [dict(r) for r in con.execute(
+            f"SELECT waypoint_id, status, flux, flux_se, flux_method, flags, run_id, end_utc, x, y "
+            f"FROM measurements WHERE run_id IN ({marks}) ORDER BY id", chain)]
+        actions = [dict(r) for r in con.execute("SELECT t, utc, source, action FROM operator_actions "
+                                                "WHERE run_id = ? ORDER BY t", (info["id"],))] \
+            if con.execute("SELECT 1 FROM sqlite_master WHERE name = 'operator_actions'").fetchone() else []
+    finally:
+        con.close()
+    directory = Path(db).parent
+    summary_file = directory / f"{info['mission']}-{info['id']}.json"
+    summary = json.loads(summary_file.read_text()) if summary_file.exists() else None
+    live_file = live_path(directory, info["mission"], info["id"])
+    live = json.loads(live_file.read_text()) if live_file.exists() else None
+    age = time.time() - live["wall_utc"] if live else None
+    if info["outcome"] is not None:
+        state = info["outcome"]
+    elif live is not None and age is not None and age <= LIVE_STALE_S:
+        state = "running"
+    else:
+        state = "not heard from (killed, or stopped without an end)" if live is not None else \
+            "unfinished (no live summary tells whether it still runs)"
+    return {"run": info, "state": state, "progress": dict(progress) if progress else None, "plots": plots,
+            "live": live, "live_age_s": None if age is None else round(age, 1), "summary": summary,
+            "operator_actions": actions}
+
+
+def status_text(facts: dict) -> str:
+    run, lines = facts["run"], []
+    lines.append(f"run {run['id']} of {run['mission']} ({run['source']}), started {run['started_utc']}: "
+                 f"{facts['state']}" + (f", ended {run['ended_utc']}" if run["ended_utc"] else ""))
+    live = snapshot_from_json(facts["live"]) if facts["live"] else None
+    if live is not None:
+        lines.append(f"  as of {facts['live_age_s']:.0f} s ago (t = {live.t_s:.1f} s):")
+        lines.append("  " + fmt.where_line(live))
+        if live.closure is not None:
+            lines.append("  " + fmt.closure_line(live.closure))
+        lines.append("  " + fmt.localisation_line(live))
+        lines.append("  " + fmt.drive_line(live))
+        lines += ["  " + fmt.hold_line(h, live.t_s) for h in live.holds]
+        lines += ["  " + fmt.fault_line(f) for f in live.faults]
+    elif facts["progress"]:
+        p = facts["progress"]
+        lines.append(f"  journal: waypoint {p['waypoint_index'] + 1} {p['waypoint_id']} phase {p['phase']}, "
+                     f"chamber {p['chamber']} (updated {p['updated_utc']})")
+    summary = facts["summary"]
+    if summary and live is None:
+        for f in summary.get("faults", []):
+            lines.append(f"  FAULT t={f['t_s']:.1f} s {f['source']}: {f['kind']}: {f['text']}")
+    lines.append("")
+    lines.append(f"  {'plot':12s} {'status':11s} {'flux':>9s} {'± se':>7s} {'method':14s} flags")
+    for p in facts["plots"]:
+        lines.append(f"  {p['waypoint_id'][:12]:12s} {p['status']:11s} {fmt.number(p['flux'], '9.2f'):>9s} "
+                     f"{fmt.number(p['flux_se'], '7.2f'):>7s} {(p['flux_method'] or ''):14s} {p['flags'] or ''}")
+    if not facts["plots"]:
+        lines.append("  (no measurement yet)")
+    for a in facts["operator_actions"]:
+        lines.append(f"  operator: {a['action']} from {a['source']} at t = {a['t']:.1f} s")
+    return "\n".join(lines)

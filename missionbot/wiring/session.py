@@ -1,0 +1,157 @@
+"""Wiring one run: the clock, the CAN link (simulated robot or adapter), the drive, the CAN log."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import can
+
+from missionbot.runtime.clock import SimClock, WallClock
+from missionbot.config.robot import RobotConfig
+from missionbot.drivers.can_link import CanLink
+from missionbot.drivers.can_spec import CanSpec, open_bus, parse_can_spec
+from missionbot.drivers.canopen_drive import CanopenDrive
+from missionbot.drivers.gps_nmea import GpsReceiver, open_port
+from missionbot.drivers.licor import GasAnalyzer
+from missionbot.drivers.imu_3dmgx3 import CMD_EULER, CMD_EULER_RATES, Imu3dmGx3, ImuMounting
+from missionbot.geodesy import LocalFrame
+from missionbot.estimation.localiser import Localiser
+from missionbot.messages import Side
+from missionbot.runtime.realtime import RealtimeGrant
+from missionbot.runtime.realtime import ask as ask_realtime
+from missionbot.runtime.loop import Runtime
+from missionbot.config.scenario import Scenario
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class Session:
+    robot: RobotConfig
+    spec: CanSpec
+    clock: object
+    runtime: Runtime
+    link: CanLink
+    drive: CanopenDrive
+    sim: object | None = None  # missionbot.sim.robot.SimRobot when simulating
+    localiser: Localiser | None = None
+    gas: GasAnalyzer | None = None  # the trace gas analyzer, where one is configured
+    closers: list = field(default_factory=list)
+    realtime: RealtimeGrant = RealtimeGrant("SCHED_OTHER", 0, False)  # what --realtime was granted
+
+    def close(self) -> None:
+        try:
+            self.drive.shutdown()
+        finally:
+            for closer in reversed(self.closers):
+                closer()
+            self.link.shutdown()
+
+
+def uses_wall_clock(robot: RobotConfig, can_spec: str | None, realtime: bool) -> bool:
+    """A real bus, or the simulation in real time: the session's clock is the wall's."""
+    return realtime or not parse_can_spec(can_spec or robot.can.spec).is_sim
+
+
+def open_session(robot: RobotConfig, can_spec: str | None = None, *, realtime: bool = False, seed: int = 0,
+                 can_log: str | Path | None = None, slip: float = 0.0,
+                 keep_stats: bool = False, scenario: Scenario | None = None, frame: LocalFrame | None = None,
+                 sensors: bool = False, gps_device: str | None = None, imu_device: str | None = None,
+                 gas_device: str | None = None, plots: list[tuple[str, float, float]] = ()) -> Session:
+    """``sensors``: also open the GPS, IMU and gas analyzer (simulated where their device is "sim")
+    and the localiser; ``frame``: the mission's local frame (else the simulated field's, or the
+    first fix); ``plots``: (id, x, y) of the mission's waypoints, where a simulated soil has its fluxes."""
+    spec = parse_can_spec(can_spec or robot.can.spec)
+    # before any thread starts, so that the receive thread runs at the loop's priority too
+    grant = ask_realtime(robot.runtime.priority, robot.runtime.lock_memory) if realtime else None
+    scenario = scenario or Scenario()
+    slip = slip or scenario.wheels.slip
+    sim = None
+    if spec.is_sim:
+        from missionbot.sim.robot import PHYSICS_RATE_HZ, SimRobot
+
+        clock = WallClock() if realtime else SimClock()
+        sim = SimRobot(robot, clock.now, seed=seed, start=scenario.start.pose, slip=slip)
+        sim.power_on(clock.now())
+        link = CanLink(sim.adapter, name="sim", stamp=clock.now)
+    else:
+        clock = WallClock()
+        link = CanLink(lambda: open_bus(spec), name=str(spec), stamp=clock.now, threaded=True,
+                       reopen_helps=spec.interface != "socketcan")  # the kernel restarts a socketcan bus-off
+    runtime = Runtime(clock, keep_stats=keep_stats)
+    if sim is not None:
+        runtime.add("sim", PHYSICS_RATE_HZ, sim.tick)  # first, so the drive sees this tick's frames
+    drive = CanopenDrive(link, robot)
+    session = Session(robot, spec, clock, runtime, link, drive, sim)
+    if grant is not None:
+        session.realtime = grant
+    if can_log:
+        writer = can.Logger(str(can_log))
+        link.taps.append(writer.on_message_received)
+        session.closers.append(writer.stop)
+    if sensors:
+        try:
+            _open_sensors(session, scenario, frame, gps_device or robot.gps.device, imu_device or robot.imu.device)
+            session.gas = _open_gas(session, scenario, gas_device or robot.gas.device, list(plots))
+        except Exception:
+            session.close()
+            raise
+    return session
+
+
+def _open_gas(session: Session, scenario: Scenario, device: str, plots: list) -> GasAnalyzer | None:
+    robot, sim = session.robot, session.sim
+    if device == "none":
+        return None
+    if device == "sim":
+        if sim is None:
+            raise ValueError("a 'sim' gas analyzer needs the simulated robot (--can sim); give --gas DEVICE or none")
+        from missionbot.sim.gas import SimGasAnalyzer
+        from missionbot.sim.serial_pair import serial_pair
+
+        port, device_end = serial_pair()
+        sim.gas = SimGasAnalyzer.for_chamber(device_end, scenario.gas, sim.sensor_rng("gas"), plots, robot.chamber)
+    else:
+        port = open_port(device)
+    return GasAnalyzer(port, robot.gas.gas, robot.gas.timeout_s, robot.gas.model)
+
+
+def _open_sensors(session: Session, scenario: Scenario, frame: LocalFrame | None, gps_device: str,
+                  imu_device: str) -> None:
+    import math
+
+    robot, sim = session.robot, session.sim
+    if "sim" in (gps_device, imu_device) and sim is None:
+        raise ValueError("a 'sim' GPS or IMU needs the simulated robot (--can sim); give --gps/--imu devices")
+    if frame is None and sim is not None:
+        from missionbot.sim.world import FIELD_DATUM
+
+        frame = LocalFrame(*FIELD_DATUM)
+    if gps_device == "sim":
+        from missionbot.sim.gps import SimGps
+        from missionbot.sim.serial_pair import serial_pair
+
+        # pyserial's loop:// would do, but it queues byte by byte: slower than the whole simulation
+        gps_port, receiver_end = serial_pair()
+        sim.gps = SimGps(frame, scenario.gps.model, scenario.gps.rate_hz, receiver_end, sim.sensor_rng("gps"),
+                         tuple(robot.gps.lever_arm_m), hdop=scenario.gps.hdop)
+    else:
+        gps_port = open_port(gps_device)
+    if imu_device == "sim":
+        from missionbot.sim.imu import SimImu
+        from missionbot.sim.serial_pair import serial_pair
+
+        imu_port, device_end = serial_pair()
+        sim.imu = SimImu(device_end, scenario.imu.rate_hz, sim.sensor_rng("imu"), scenario.imu.compass_offset_deg)
+    else:
+        imu_port = open_port(imu_device)
+    gps = GpsReceiver(gps_port, frame, allow_missing_checksum=robot.gps.allow_missing_checksum,
+                      max_hdop=robot.gps.max_hdop)
+    mounting = ImuMounting(math.radians(robot.imu.yaw_offset_deg), math.radians(robot.imu.declination_deg))
+    imu = Imu3dmGx3(imu_port, mounting, CMD_EULER if robot.imu.mode == "euler" else CMD_EULER_RATES)
+    imu.start()
+    nodes = session.drive.nodes
+    session.localiser = Localiser(robot, gps, imu, lambda: (nodes[Side.LEFT].feedback, nodes[Side.RIGHT].feedback),
+                                  truth=(lambda: sim.true_pose) if sim is not None else None)
+    session.closers.append(imu.stop)

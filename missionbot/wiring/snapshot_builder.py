@@ -1,0 +1,259 @@
+"""Builds the tick's Snapshot (missionbot/snapshot.py) from the session, the executive and the
+mission runner: the only reader of their insides on the snapshot's behalf. Called once per control
+tick; what changes seldom (plots, path, the closure's series, the running fit) is rebuilt only
+when it changed, so a tick costs tens of microseconds."""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import deque
+
+from missionbot.fsm import mission as m
+from missionbot.fsm import modes
+from missionbot.snapshot import (
+    FIT_EVERY_S,
+    PATH_EVERY_S,
+    PATH_POINTS,
+    RADIUS95_PER_SIGMA,
+    Closure,
+    DriveView,
+    FaultView,
+    Hold,
+    Localisation,
+    NodeView,
+    PlotView,
+    PoseView,
+    RunningFit,
+    Snapshot,
+    _finite,
+    _Series,
+    compass_deg,
+    ellipse95,
+)
+
+logger = logging.getLogger(__name__)
+
+PARK_OVERHEAD_S = 8.0  # a park's settle and re-approach, for the ETA
+KEYS = {  # the way out of each kind of wait: the pad's button (the console's button of the same name)
+    "inconsistent": "Y accept GPS (or wait for GPS and odometry to agree)",
+    "fault": "Start acknowledge, then A resume",
+    "paused": "A resume",
+    "restart": "A start (resume where it stopped)",
+    "self": "none: resumes by itself (B pauses)",
+}
+
+
+class SnapshotBuilder:
+    def __init__(self, mission, robot, session, executive, runner, run_id: int, planned_path=(), keep_outs=()):
+        self.mission, self.robot, self.session = mission, robot, session
+        self.executive, self.runner, self.run_id = executive, runner, run_id
+        self.seq = 0
+        self._plots_key = None
+        self._plots: tuple[PlotView, ...] = ()
+        self._faults: tuple[FaultView, ...] = ()
+        self._path: deque = deque(maxlen=PATH_POINTS)
+        self._path_t = -math.inf
+        self._path_frozen: tuple = ()
+        self._series = _Series()
+        self._series_list = None
+        self.boundary = tuple(mission.boundary or ())
+        self.keep_outs = tuple(tuple(tuple(q) for q in p) for p in (keep_outs or mission.keep_outs or ()))
+        self.planned_path = tuple(planned_path)
+        chamber = robot.chamber
+        from missionbot.flux.units import ppb_to_ug_n_per_m3
+
+        # slope ppb/s → µg N m⁻² h⁻¹: (µg N m⁻³ per ppb) · V/A · 3600 s/h
+        self._flux_per_slope = float(ppb_to_ug_n_per_m3(1.0, chamber.air_pressure_kpa * 1e3,
+                                                        chamber.air_temperature_c + 273.15)) \
+            * chamber.volume_m3 / chamber.area_m2 * 3600.0
+        self._tail_s = self._static_tail()
+
+    # -- the ETA: each waypoint's own time, and the legs between them -----------------------------
+    def _task_s(self, task) -> float:
+        travel = self.robot.chamber.travel_s
+        return {"lower_chamber": travel, "raise_chamber": travel}.get(task.kind, task.duration_s)
+
+    def _static_tail(self) -> list[float]:
+        """tail[i]: seconds for waypoints i+1.. (legs from waypoint i onwards and their tasks)."""
+        wps = self.mission.waypoints
+        tail = [0.0] * (len(wps) + 1)
+        for i in range(len(wps) - 2, -1, -1):
+            a, b = wps[i], wps[i + 1]
+            leg = math.hypot(b.x - a.x, b.y - a.y) / max(b.speed_mps, 0.05)
+            tail[i] = tail[i + 1] + leg + PARK_OVERHEAD_S + sum(self._task_s(t) for t in b.tasks)
+        return tail
+
+    def _eta(self, pose) -> float | None:
+        runner = self.runner
+        if runner.finished:
+            return 0.0
+        i = runner.index
+        if i >= len(self.mission.waypoints):
+            return 0.0
+        wp = runner.waypoint
+        state = runner.state if runner.state not in (m.PAUSED, m.RESUMING) else (runner.paused_phase or m.NAVIGATE)
+        if state in (m.READY, m.NAVIGATE, m.PARK) or runner.state == m.RESUMING:
+            dist = 0.0 if pose is None else math.hypot(wp.x - pose.x, wp.y - pose.y)
+            here = dist / max(wp.speed_mps, 0.05) + PARK_OVERHEAD_S + sum(self._task_s(t) for t in wp.tasks)
+        else:
+            tasks = wp.tasks[runner.task_index:]
+            here = sum(self._task_s(t) for t in tasks)
+            behaviour = runner.behaviour
+            if tasks and state in (m.MEASURE, m.WAIT) and behaviour is not None and hasattr(behaviour, "remaining_s"):
+                here += behaviour.remaining_s - self._task_s(tasks[0])
+        return max(0.0, here) + self._tail_s[i]
+
+    # -- parts ------------------------------------------------------------------------------------
+    def _pose(self):
+        localiser = self.session.localiser
+        ekf = localiser.ekf if localiser is not None else None
+        if ekf is None or not ekf.initialised:
+            return None, None
+        p, sigma = ekf.pose, ekf.health.position_sigma
+        try:
+            cov = ekf.kf.P
+            ellipse = ellipse95(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]))
+        except (AttributeError, IndexError, TypeError):
+            ellipse = (RADIUS95_PER_SIGMA * sigma, RADIUS95_PER_SIGMA * sigma, 0.0)
+        radius = ekf.radius95(*self.robot.chamber.offset_m)  # at the chamber, from the full covariance
+        return p, PoseView(p.x, p.y, compass_deg(p.yaw), float(sigma), float(radius), ellipse)
+
+    def _localisation(self, now: float) -> Localisation:
+        localiser = self.session.localiser
+        if localiser is None:
+            return Localisation(False, False, True, None, None)
+        ekf, gps = localiser.ekf, localiser.gps
+        quality = gps.health.last_quality if gps is not None else None
+        last = gps.health.last_fix_t if gps is not None else None
+        return Localisation(ekf.initialised, localiser.healthy, localiser.consistent,
+                            quality.name.lower() if quality is not None else None,
+                            None if last is None else max(0.0, now - last))
+
+    def _drive(self) -> DriveView:
+        drive = self.session.drive
+        nodes = []
+        for side, node in drive.nodes.items():
+            fb, power = node.feedback, node.power_reading
+            nodes.append(NodeView(side.value, str(node.nmt.state), str(node.power.state),
+                                  None if fb is None else fb.motor_rpm,
+                                  None if power is None else _finite(power.battery_voltage)))
+        return DriveView(self.executive.mode.state, drive.healthy, tuple(nodes))
+
+    def _drive_now(self, outcome: str | None) -> DriveView:
+        """The run's last snapshot keeps the drive as the last tick saw it (it has been stood down since)."""
+        if outcome is None or getattr(self, "_last_drive", None) is None:
+            self._last_drive = self._drive()
+        return self._last_drive
+
+    def _holds(self, now: float) -> tuple[Hold, ...]:
+        ex, runner, out = self.executive, self.runner, []
+        if ex.mode.state in (modes.FAULT, modes.ESTOP):
+            latched = [f for f in ex.faults if f.kind.value not in ("can_error", "malformed_frame", "bringup")]
+            last = latched[-1] if latched else None
+            reason = "e-stop" if ex.mode.state == modes.ESTOP else (last.text if last else "fault")
+            out.append(Hold(reason, last.t if last else now, None, KEYS["fault"], "fault"))
+        typed = getattr(ex, "hold", None)  # the executive's open hold: reason, start, deadline
+        if typed is not None:
+            inconsistent = typed.kind.value == "localisation_inconsistent"
+            out.append(Hold(typed.reason, typed.start_t, typed.deadline_t,
+                            KEYS["inconsistent" if inconsistent or typed.needs_operator else "self"], typed.kind.value))
+        elif runner.state == m.PAUSED and not out:
+            since = next((t.t for t in reversed(runner.transitions) if t.dest == m.PAUSED), now)
+            restart = runner.pause_reason == "restart"
+            out.append(Hold(runner.pause_reason or "paused", since, None,
+                            KEYS["restart" if restart else "paused"], "paused"))
+        return tuple(out)
+
+    def _plots_now(self) -> tuple[PlotView, ...]:
+        runner = self.runner
+        key = (len(runner.transitions), runner.index)
+        if key == self._plots_key:
+            return self._plots
+        self._plots_key = key
+        plots = []
+        for i, (wp, r) in enumerate(zip(self.mission.waypoints, runner.results)):
+            flux = r.flux or {}
+            if r.measured:
+                state = "measured"
+            elif i == runner.index and not runner.finished:
+                state = "current"
+            elif r.arrived:
+                state = "arrived"
+            elif i < runner.index:
+                state = "failed"
+            else:
+                state = "pending"
+            plots.append(PlotView(wp.id, wp.x, wp.y, state, flux.get("value"), flux.get("se"), flux.get("method"),
+                                  tuple(r.flags)))
+        self._plots = tuple(plots)
+        return self._plots
+
+    def _closure(self, now: float) -> Closure | None:
+        runner, series = self.runner, self._series
+        if runner.state != m.MEASURE or runner.closure_t is None or runner.behaviour is None:
+            return None
+        if series.closure_t != runner.closure_t or self._series_list is not runner.samples:
+            series.__init__(closure_t=runner.closure_t)
+            self._series_list = runner.samples
+        samples = runner.samples
+        if len(samples) > series.seen:
+            for s in samples[series.seen:]:
+                if s.ok and math.isfinite(s.value):
+                    series.t.append(s.t - runner.closure_t)
+                    series.ppb.append(s.value)
+            series.seen = len(samples)
+            series.frozen = (tuple(series.t), tuple(series.ppb))
+        if now - series.fit_at >= FIT_EVERY_S:
+            series.fit_at = now
+            series.fit = self._running_fit(series)
+        behaviour = runner.behaviour
+        ts, ppb = series.frozen
+        return Closure(runner.waypoint.id, runner.closure_t, now - runner.closure_t, behaviour.duration_s,
+                       behaviour.remaining_s, ppb[-1] if ppb else None, ts, ppb, series.fit)
+
+    def _running_fit(self, series: _Series) -> RunningFit | None:
+        from missionbot.flux.fits import linear_fit
+
+        dead = self.robot.chamber.dead_band_s
+        dead = dead if isinstance(dead, (int, float)) else 0.0
+        pairs = [(t, c) for t, c in zip(series.t, series.ppb) if t >= dead]
+        if len(pairs) < 3:
+            return None
+        fit = linear_fit([p[0] for p in pairs], [p[1] for p in pairs], 1.0)
+        if not fit.ok:
+            return None
+        flux, se = fit.f0 * self._flux_per_slope, (fit.f0_se or 0.0) * self._flux_per_slope
+        runner = self.runner
+        if runner.closure_t is not None:  # the flux ± SE an adaptive closure stops on (instrument time, lag,
+            from missionbot.behaviors.measure import running_flux  # its AR(1)-widened SE), where it has enough points
+
+            same = running_flux(runner.samples, runner.closure_t, self.robot.chamber)
+            if same is not None:
+                flux, se = same
+        return RunningFit(len(pairs), fit.f0, fit.c0, flux, se)
+
+    # -- the snapshot ---------------------------------------------------------------------------
+    def build(self, now: float, outcome: str | None = None) -> Snapshot:
+        self.seq += 1
+        ex, runner, sim = self.executive, self.runner, self.session.sim
+        pose, pose_view = self._pose()
+        if pose is not None and now - self._path_t >= PATH_EVERY_S:
+            self._path_t = now
+            self._path.append((round(pose.x, 3), round(pose.y, 3)))
+            self._path_frozen = tuple(self._path)
+        if len(self._faults) != len(ex.faults):
+            self._faults = tuple(FaultView(f.t, f.source, f.kind.value, f.text) for f in ex.faults)
+        true_pose = true_speed = true_chamber = None
+        if sim is not None:
+            tp = sim.true_pose
+            true_pose, true_speed = (tp.x, tp.y, tp.yaw), float(getattr(sim.world, "v", 0.0))
+            true_chamber = "up" if sim.chamber.is_up else "down" if sim.chamber.is_down else "moving"
+        index = runner.index
+        return Snapshot(
+            self.seq, now, time.time(), self.mission.name, self.run_id, index,
+            self.mission.waypoints[index].id if index < len(self.mission.waypoints) else None,
+            runner.state, runner.paused_phase if runner.state in (m.PAUSED, m.RESUMING) else None,
+            runner.chamber.state, self._eta(pose), pose_view, self._localisation(now), self._drive_now(outcome),
+            self._holds(now), self._faults, self._closure(now), self._plots_now(), self.boundary, self.keep_outs,
+            self.planned_path, self._path_frozen, true_pose, true_speed, true_chamber, runner.finished, outcome)
