@@ -151,7 +151,7 @@ def unplugged(seconds: float = 5.0) -> dict:
 def busy_loop(seconds: float = 10.0, realtime: bool = False) -> dict:
     """The 20 Hz loop (drive + simulated robot on the wall clock) with two busy-loop processes
     beside it (both cores busy)."""
-    from missionbot.runtime.loop import realtime as rt
+    from missionbot.runtime import realtime as rt
     from missionbot.wiring import session as session_module
     from missionbot.wiring.session import open_session
 

@@ -3,7 +3,7 @@ session (and so the run summary) records what was granted."""
 import logging
 import os
 
-from missionbot.runtime.loop import realtime
+from missionbot.runtime import realtime
 from missionbot.wiring.session import open_session
 
 
