@@ -16,6 +16,8 @@ from missionbot.campaign.engine import run_campaign  # noqa: E402
 from missionbot.campaign.spec import load_campaign  # noqa: E402
 from missionbot.cli.main import main  # noqa: E402
 
+pytestmark = pytest.mark.cluster
+
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = f"""missions: [{ROOT / 'missions' / 'short.yaml'}, {{random_plots: {{n: 2, measure_s: 8}}}}]
 runs: 4

@@ -47,6 +47,7 @@ def test_a_flagged_measurement_far_outside_its_radius_is_misleading():
     assert _check(_wp(0.0735, sigma_m=0.01)) == []
 
 
+@pytest.mark.cluster
 def test_the_injected_truth_offset_fails_both_place_invariants(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text(f"missions: [{SHORT}]\nseeds: [5]\nscenario: {{faults: {{random: {{count: [1, 1], "
@@ -59,6 +60,7 @@ def test_the_injected_truth_offset_fails_both_place_invariants(tmp_path):
     assert wps["park_error_true_m"][0] > 3 * wps["radius95_reported_m"][0]
 
 
+@pytest.mark.sim
 def test_a_run_nobody_helps_ends_early_as_stuck(tmp_path, capsys):
     scenario = tmp_path / "hb.yaml"  # a latching fault and no pad to acknowledge it
     scenario.write_text("faults:\n  - {at_s: 3.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
@@ -77,6 +79,7 @@ def _spec_file(tmp_path, seeds="[0, 1]", name="c.yaml"):
     return path
 
 
+@pytest.mark.cluster
 def test_a_dir_of_another_spec_is_refused_and_force_new_sets_it_aside(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["campaign", str(_spec_file(tmp_path, "[0]")), "--out", str(out), "--quiet"]) == 0
@@ -92,6 +95,7 @@ def test_a_dir_of_another_spec_is_refused_and_force_new_sets_it_aside(tmp_path, 
     assert not list(out.glob("*.part"))
 
 
+@pytest.mark.cluster
 def test_a_run_that_kills_its_process_is_worker_lost_and_retry_failed_runs_it_again(tmp_path, monkeypatch):
     spec = load_campaign(_spec_file(tmp_path, "[0, 1, 2]"))
     monkeypatch.setenv(TEST_KILL_ENV, "1")
@@ -108,6 +112,7 @@ def test_a_run_that_kills_its_process_is_worker_lost_and_retry_failed_runs_it_ag
     assert list(pd.read_parquet(tmp_path / "out" / "runs.parquet")["outcome"]) == ["completed"] * 3
 
 
+@pytest.mark.cluster
 @pytest.mark.parametrize("engine", [["--workers", "2"], ["--scheduler", "local", "--workers", "2"]],
                          ids=["pool", "dask"])
 def test_ctrl_c_returns_within_seconds_and_keeps_what_was_stored(tmp_path, engine):
@@ -186,6 +191,7 @@ def test_seeds_take_the_missions_in_turn(tmp_path):
     assert [t.mission_index for t in tasks(load_campaign(path))] == [0, 1, 0, 1]
 
 
+@pytest.mark.cluster
 def test_the_report_of_a_random_campaign_counts_outcomes_first_and_draws_its_maps(tmp_path, capsys):
     path = tmp_path / "c.yaml"
     path.write_text("missions: [{random_plots: {n: 1, measure_s: 5}}]\nruns: 2\nmax_sim_s: 300\n"
@@ -200,6 +206,7 @@ def test_the_report_of_a_random_campaign_counts_outcomes_first_and_draws_its_map
     assert (out / "errors.png").stat().st_size > 5000 and (out / "field-map.png").stat().st_size > 5000
 
 
+@pytest.mark.cluster
 def test_the_report_of_runs_with_no_waypoint_rows_does_not_crash(tmp_path, capsys):
     from missionbot.campaign.tables import write_tables
 
@@ -220,6 +227,7 @@ def readme_cluster_lines(port: int) -> tuple[str, str, str]:
     return tuple(x.replace("8786", str(port)) for x in (scheduler, worker, campaign))
 
 
+@pytest.mark.cluster
 def test_the_readme_cluster_lines_as_written_and_a_run_that_kills_its_worker_there(tmp_path):
     """The scheduler and a worker as the README starts them; a run that kills its worker process
     (three times: the nanny restarts it) is that run's `worker_lost`, and the campaign goes on."""
@@ -253,6 +261,7 @@ def test_the_readme_cluster_lines_as_written_and_a_run_that_kills_its_worker_the
                 proc.wait(timeout=10)
 
 
+@pytest.mark.cluster
 def test_an_outcome_only_violation_keeps_its_files_and_a_line_that_replays_it(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text(f"missions: [{SHORT}]\nseeds: [3]\nmax_sim_s: 4\n")  # too short to finish: outcome aborted

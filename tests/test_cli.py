@@ -1,3 +1,4 @@
+import pytest
 """The command line end to end (hardware in the loop over an slcan pty: test_sim_hw.py)."""
 import json
 from pathlib import Path
@@ -13,6 +14,7 @@ def run_cli(tmp_path, *args):
     return code, json.loads(summary.read_text())
 
 
+@pytest.mark.sim
 def test_run_demo_completes_and_writes_summary(tmp_path, capsys):
     code, data = run_cli(tmp_path, str(ROOT / "missions/demo.yaml"))
     assert code == 0
@@ -25,6 +27,7 @@ def test_run_demo_completes_and_writes_summary(tmp_path, capsys):
     assert data["estimator"]["position_rmse_m"] < 0.05 and data["estimator"]["gps_accepted"] > 100
 
 
+@pytest.mark.sim
 def test_run_with_heartbeat_loss_records_the_fault(tmp_path):
     scenario = tmp_path / "sc.yaml"
     scenario.write_text("faults:\n  - {at_s: 2.0, kind: heartbeat_loss, node: left, duration_s: 1.0}\n")
@@ -38,6 +41,7 @@ def test_run_with_heartbeat_loss_records_the_fault(tmp_path):
     assert 2.0 < first["t_s"] <= 2.3
 
 
+@pytest.mark.sim
 def test_run_that_cannot_finish_is_aborted(tmp_path):
     scenario = tmp_path / "sc.yaml"
     scenario.write_text("faults:\n  - {at_s: 1.0, kind: heartbeat_loss, node: right}\n")
@@ -66,6 +70,7 @@ def test_bad_can_spec_is_a_clear_error(capsys):
     assert "expected 'sim' or INTERFACE:CHANNEL" in capsys.readouterr().err
 
 
+@pytest.mark.sim
 def test_can_commands_on_the_simulated_robot(capsys):
     assert main(["can", "--can", "sim", "probe", "left"]) == 0
     out = capsys.readouterr().out

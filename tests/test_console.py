@@ -68,6 +68,7 @@ def plain_run(tmp_path_factory):
     return (tmp,) + _lockstep(tmp)
 
 
+@pytest.mark.sim
 def test_snapshot_follows_the_run_and_the_truth(plain_run):
     _tmp, summary, seen = plain_run
     assert summary["outcome"] == "completed"
@@ -102,6 +103,7 @@ def _share_inside(seen, phases) -> float:
                for s in posed) / len(posed)
 
 
+@pytest.mark.sim
 def test_parked_radius95_holds_the_truth(plain_run):
     assert _share_inside(plain_run[2], ("LowerChamber", "Measure", "RaiseChamber")) >= 0.9
 
@@ -123,6 +125,7 @@ def test_terminal_render_of_a_measurement(plain_run):
     assert "s left" in text and "±" in text and "rtk_fixed" in text and "battery" in text and "━" in text
 
 
+@pytest.mark.sim
 def test_console_presses_act_as_the_pad_and_are_journaled(tmp_path):
     """Pause in the measurement: the chamber rises, nothing moves; resume: measured again, once."""
     inputs = queue.SimpleQueue()
@@ -147,6 +150,7 @@ def test_console_presses_act_as_the_pad_and_are_journaled(tmp_path):
     assert len(measured) == 1 and summary["waypoints"][0]["measured"]
 
 
+@pytest.mark.sim
 def test_console_abort_ends_the_mission(tmp_path):
     inputs = queue.SimpleQueue()
     summary, seen = _lockstep(tmp_path, inputs, [(lambda s: s[-1].phase == "Navigate" and s[-1].t_s >= 2.0, "abort", "abort")])
@@ -154,12 +158,14 @@ def test_console_abort_ends_the_mission(tmp_path):
     assert not summary["waypoints"][0]["arrived"]
 
 
+@pytest.mark.sim
 def test_change_lines_tell_phases_holds_and_faults(plain_run):
     _tmp, _summary, seen = plain_run
     lines = [line for prev, s in zip([None] + seen[:-1], seen) for line in change_lines(prev, s)]
     assert sum("phase " in line for line in lines) == 8 and lines[-1].endswith("outcome completed")
 
 
+@pytest.mark.sim
 def test_plain_lines_tell_faults_and_holds_as_they_latch(tmp_path):
     """Without a TTY: a line per phase change, the fault when it latches, the hold with its key."""
     from missionbot.console.terminal import TerminalStatus
@@ -186,6 +192,7 @@ def test_plain_lines_tell_faults_and_holds_as_they_latch(tmp_path):
     assert lines[-1].endswith("outcome completed")
 
 
+@pytest.mark.sim
 def test_progress_and_status_as_the_readme_writes_them(tmp_path, capsys, monkeypatch):
     """`missionbot run missions/short.yaml --progress` (no TTY: plain lines), then
     `missionbot status --db runs/missionbot.db` from another terminal, and its --json."""
@@ -221,6 +228,7 @@ def _get(url: str, method: str = "GET"):
         return exc.code, exc.read().decode()
 
 
+@pytest.mark.wallclock
 def test_journal_console_off_loopback_needs_its_token_and_is_read_only(plain_run, tmp_path):
     pytest.importorskip("nicegui")
     db = plain_run[0] / "j.db"
@@ -252,6 +260,7 @@ def test_journal_console_off_loopback_needs_its_token_and_is_read_only(plain_run
         server.wait(timeout=10)
 
 
+@pytest.mark.sim
 def test_journal_alone_gives_the_plots_and_their_fluxes(tmp_path):
     """A lockstep run without a live summary: `missionbot console --db F` and `status` still show
     the mission's plots from the journal (and the mission file it names)."""
@@ -269,6 +278,7 @@ def test_journal_alone_gives_the_plots_and_their_fluxes(tmp_path):
     assert snap.plots[0].flux == pytest.approx(summary["waypoints"][0]["flux"]["value"], rel=1e-6)
 
 
+@pytest.mark.sim
 def test_the_running_flux_shown_is_the_one_an_adaptive_closure_stops_on(tmp_path):
     """The operator reads the same flux ± SE as the closure's own stopping rule (instrument time,
     tubing lag and dead band, the AR(1)-widened SE), not a second fit of its own."""

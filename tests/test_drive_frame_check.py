@@ -1,3 +1,4 @@
+import pytest
 """The frame-level check of all wheels or none: it judges the frames the simulated controllers
 received against their true CiA 402 states, and it catches a drive whose gate is broken."""
 from pathlib import Path
@@ -46,6 +47,7 @@ def test_the_check_counts_from_the_true_state_change_with_one_tick_and_one_tpdo_
     assert abs(check.worst_latency_s - 0.08) < 1e-9
 
 
+@pytest.mark.sim
 def test_a_drive_with_its_gate_broken_fails_the_check(tmp_path, monkeypatch):
     """Speed to every node that the executive asks for, whatever the nodes' states."""
     plain = DriveNode.command_frame
@@ -56,6 +58,7 @@ def test_a_drive_with_its_gate_broken_fails_the_check(tmp_path, monkeypatch):
     assert "Operation Enabled" in check.violations[0]
 
 
+@pytest.mark.sim
 def test_the_real_drive_passes_it_over_a_reboot(tmp_path):
     summary, check = _run(tmp_path, "controller-reboot")
     assert summary["outcome"] == "completed"

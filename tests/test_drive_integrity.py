@@ -17,6 +17,7 @@ def _deliver(session, can_id: int, data: bytes) -> None:
                                            timestamp=session.clock.now()))
 
 
+@pytest.mark.wallclock
 def test_malformed_frames_on_our_own_ids_are_counted_not_fatal(session):
     session.drive.set_command(DriveCommand(0.5, 0.0), True)
     session.runtime.run(duration=1.0)
@@ -98,6 +99,7 @@ class _ChattyAdapter(can.BusABC):
         return item, False
 
 
+@pytest.mark.wallclock
 def test_the_receive_thread_drains_past_status_lines_and_stamps_arrival():
     clock = [100.0]
     link = CanLink(lambda: _ChattyAdapter(500), name="chatty", stamp=lambda: clock[0], threaded=True)
@@ -114,6 +116,7 @@ def test_the_receive_thread_drains_past_status_lines_and_stamps_arrival():
         link.shutdown()
 
 
+@pytest.mark.wallclock
 def test_a_reopen_never_blocks_the_tick():
     opened = []
 

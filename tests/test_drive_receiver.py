@@ -18,6 +18,8 @@ from missionbot.drivers.canopen_drive import CanopenDrive
 from missionbot.messages import FaultKind
 from missionbot.sim.hw import SimHardware
 
+pytestmark = pytest.mark.wallclock
+
 
 def _wait(cond, timeout=3.0):
     deadline = time.monotonic() + timeout

@@ -4,13 +4,14 @@ callbacks that do not pile up; stale frames that cannot satisfy a boot-up wait."
 import time
 
 import can
+import pytest
 
 from missionbot.drivers.can_link import CanLink
 from missionbot.drivers.can_spec import open_bus, parse_can_spec
 from missionbot.drivers.canopen_drive import CanopenDrive
-from missionbot.runtime.clock import WallClock
 from missionbot.fsm import nmt
 from missionbot.messages import DriveCommand, FaultKind, Side
+from missionbot.runtime.clock import WallClock
 from missionbot.sim.hw import SimHardware
 
 
@@ -54,6 +55,7 @@ def test_a_short_tpdo_and_an_unsolicited_sdo_reply_are_counted(session):
     assert session.link.counters.malformed - before == 2
 
 
+@pytest.mark.wallclock
 def test_a_stale_boot_up_queued_before_bring_up_does_not_count(robot):
     hardware = SimHardware(robot).start()
     clock = WallClock()
@@ -76,6 +78,7 @@ def test_a_stale_boot_up_queued_before_bring_up_does_not_count(robot):
         hardware.stop()
 
 
+@pytest.mark.wallclock
 def test_a_reboot_s_reconfiguration_never_starves_the_healthy_node(robot):
     """A slow adapter (4 ms a frame, every frame acknowledged): the old in-tick reconfiguration
     held the left node's frames and the master heartbeat for its ~70 SDO round trips."""
@@ -134,6 +137,7 @@ def test_lockstep_bring_up_never_waits_on_the_wall_clock(robot):
         s.close()
 
 
+@pytest.mark.wallclock
 def test_a_malformed_frame_during_a_threaded_bring_up_is_counted(robot):
     hardware = SimHardware(robot).start()
     left = hardware.robot.controller(Side.LEFT)

@@ -1,3 +1,4 @@
+import pytest
 """A clean stop whatever happens meanwhile: a signal before the loop starts, a second Ctrl-C
 during the disarm, a dead controller (skipped, while the master heartbeat goes on for the other)."""
 import os
@@ -24,6 +25,7 @@ def _run(tmp_path, observer=None):
         db=str(tmp_path / "j.db"), record=False, max_sim_s=200.0, observer=observer))
 
 
+@pytest.mark.sim
 def test_a_signal_just_before_the_loop_starts_is_not_lost(tmp_path, monkeypatch):
     plain = Runtime.run
 
@@ -36,6 +38,7 @@ def test_a_signal_just_before_the_loop_starts_is_not_lost(tmp_path, monkeypatch)
     assert summary["outcome"] == "interrupted" and summary["sim_time_s"] < 1.0
 
 
+@pytest.mark.sim
 def test_a_second_ctrl_c_during_the_disarm_changes_nothing(tmp_path, monkeypatch):
     plain = CanopenDrive.shutdown
     seen = {}
@@ -59,6 +62,7 @@ def test_a_second_ctrl_c_during_the_disarm_changes_nothing(tmp_path, monkeypatch
         assert db.execute("SELECT outcome, ended_utc IS NOT NULL FROM runs").fetchall() == [("interrupted", 1)]
 
 
+@pytest.mark.wallclock
 def test_a_dead_node_is_skipped_and_the_other_keeps_its_master_heartbeat():
     robot = load_robot()
     hardware = SimHardware(robot).start()

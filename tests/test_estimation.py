@@ -103,6 +103,7 @@ def test_process_noise_grows_with_motion_only():
     assert ekf.kf.P[0, 0] + ekf.kf.P[1, 1] > 5 * before
 
 
+@pytest.mark.sim
 def test_compass_offset_is_learned_on_a_simulated_run(robot):
     scenario = Scenario(gps=GpsSpec(model="rtk_fixed"), imu=ImuSpec(compass_offset_deg=7.0))
     run = run_pattern(robot, scenario, 120.0, seed=2, keep_session=True)
@@ -117,6 +118,7 @@ def test_compass_offset_is_learned_on_a_simulated_run(robot):
         run.session.close()
 
 
+@pytest.mark.sim
 def test_without_learning_the_offset_shows_in_the_heading(robot):
     scenario = Scenario(gps=GpsSpec(model="rtk_fixed"), imu=ImuSpec(compass_offset_deg=7.0))
     fixed = run_pattern(robot, scenario, 90.0, seed=3, learn_compass_offset=False)

@@ -9,6 +9,8 @@ from missionbot.record.journal import Journal
 from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.sim.pad import PadStep
 
+pytestmark = pytest.mark.sim
+
 MISSION = """name: journal
 defaults: {speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, measure_s: 15}
 waypoints:

@@ -72,6 +72,7 @@ def moves(t):
     return [(x["from"], x["to"], x["cause"]) for x in t]
 
 
+@pytest.mark.sim
 def test_override_mid_navigation_then_resume(tmp_path):
     pad = [PadStep(at_s=3.0, press="b"), PadStep(at_s=3.5, hold=["lb"], left_y=0.6, right_x=0.5, duration_s=2.0),
            PadStep(at_s=7.0, press="a")]
@@ -84,6 +85,7 @@ def test_override_mid_navigation_then_resume(tmp_path):
     assert all(w["arrived"] and w["measured"] and w["park_error_true_m"] <= 0.05 for w in summary["waypoints"])
 
 
+@pytest.mark.sim
 def test_override_mid_measurement_raises_the_chamber_first_and_redoes(tmp_path):
     seen = {"moved_with_chamber_down": False, "manual_moved": False}
 
@@ -106,6 +108,7 @@ def test_override_mid_measurement_raises_the_chamber_first_and_redoes(tmp_path):
     assert ("Measure", "Paused", "manual override") in moves(summary["transitions"])
 
 
+@pytest.mark.sim
 def test_heartbeat_loss_mid_leg_stops_latches_and_resumes_on_acknowledge(tmp_path):
     scenario = Scenario(faults=[FaultSpec(at_s=3.0, kind="heartbeat_loss", node=Side.LEFT, duration_s=1.0)])
     stops = []
@@ -126,6 +129,7 @@ def test_heartbeat_loss_mid_leg_stops_latches_and_resumes_on_acknowledge(tmp_pat
     assert summary["faults"][0]["kind"] == "heartbeat_loss"
 
 
+@pytest.mark.sim
 def test_gps_hold_and_automatic_resume(tmp_path):
     scenario = Scenario(faults=[FaultSpec(at_s=3.0, kind="gps_dropout", duration_s=8.0)])
     summary = run(tmp_path, scenario=scenario)
@@ -138,6 +142,7 @@ def test_gps_hold_and_automatic_resume(tmp_path):
     assert ("Paused", "Resuming", "resume") in steps
 
 
+@pytest.mark.sim
 def test_pad_lost_in_manual_stops_within_100_ms(tmp_path):
     commands = []
 
@@ -154,6 +159,7 @@ def test_pad_lost_in_manual_stops_within_100_ms(tmp_path):
     assert summary["outcome"] == "aborted"  # nobody came back to finish it
 
 
+@pytest.mark.sim
 def test_resume_without_progress_is_refused(tmp_path):
     from missionbot.wiring.run import NothingToResume
 
@@ -185,6 +191,7 @@ def test_chamber_confirms_by_its_timed_model_or_times_out():
     assert status is Status.FAILURE and t == pytest.approx(cfg.timeout_s, abs=0.06)
 
 
+@pytest.mark.sim
 def test_a_controller_lost_while_lowering_pauses_and_resumes(tmp_path):
     """The chamber's controller drops out while lowering: the fault latches, the chamber is raised
     before anything moves, and the operator resumes."""
@@ -198,6 +205,7 @@ def test_a_controller_lost_while_lowering_pauses_and_resumes(tmp_path):
     assert all(w["measured"] for w in summary["waypoints"])
 
 
+@pytest.mark.sim
 def test_resume_after_a_crash_at_the_very_end_finishes_cleanly(tmp_path):
     from missionbot.record.journal import Progress
 
@@ -209,6 +217,7 @@ def test_resume_after_a_crash_at_the_very_end_finishes_cleanly(tmp_path):
     assert Journal(tmp_path / "journal.db").load_progress("demo") is None
 
 
+@pytest.mark.sim
 def test_after_leaving_the_boundary_an_acknowledge_lets_the_operator_drive_back(tmp_path):
     """Outside the field an acknowledge must not re-latch at once: the operator takes the pad and
     drives back in; auto waits until the robot is inside."""

@@ -18,6 +18,8 @@ from missionbot.sim.pad import load_pad_script
 from missionbot.trials import frame_check
 from missionbot.config.yamlsource import ConfigError
 
+pytestmark = pytest.mark.sim
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 

@@ -46,6 +46,7 @@ def test_it_stops_on_precision_within_min_and_max():
     assert never.stop_reason == "max_s" and never.done_s == pytest.approx(20.0)
 
 
+@pytest.mark.sim
 def test_the_readme_adaptive_run_stops_on_target_and_records_why(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(ROOT)
     summary = tmp_path / "s.json"

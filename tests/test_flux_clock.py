@@ -45,6 +45,7 @@ def _flux(tmp_path, name, extra):
     return summary
 
 
+@pytest.mark.sim
 def test_a_3s_stall_and_a_60s_clock_offset_give_the_flux_without_them(tmp_path):
     base = _flux(tmp_path, "base", "}\n")
     assert [wp["flux"]["stop_reason"] for wp in base["waypoints"]] == ["fixed", "fixed"]

@@ -5,13 +5,17 @@ began for another reason. Judged on the simulated run, its pad and its journal."
 import dataclasses
 from pathlib import Path
 
-from missionbot.config.robot import LocalisationConfig, load_robot
-from missionbot.executive.holds import Resolution
+import pytest
+
 from missionbot.config.mission import load_mission
-from missionbot.record.journal import Journal
-from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.robot import LocalisationConfig, load_robot
 from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
+from missionbot.executive.holds import Resolution
+from missionbot.record.journal import Journal
 from missionbot.sim.pad import PadStep
+from missionbot.wiring.run import RunOptions, run_mission
+
+pytestmark = pytest.mark.sim
 
 ROOT = Path(__file__).resolve().parent.parent
 STEP = FaultSpec(at_s=5.0, kind="gps_jump", dx_m=0.0, dy_m=1.2)  # stays: a moved base station

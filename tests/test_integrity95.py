@@ -26,6 +26,7 @@ def test_a_point_ahead_of_the_axle_carries_the_heading_error():
     assert radius95(point_covariance(P3, 0.0, 1.0, 0.0)) > 2.0 * radius95(point_covariance(P3, 0.0, 0.0, 0.0))
 
 
+@pytest.mark.sim
 def test_inside_radius95_catches_an_overconfident_radius(tmp_path, monkeypatch):
     honest = PoseEstimator.radius95
     monkeypatch.setattr(PoseEstimator, "radius95", lambda self, *a: 0.05 * honest(self, *a))  # claims 20× more

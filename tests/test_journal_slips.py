@@ -10,6 +10,8 @@ from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
 from missionbot.sim.pad import PadStep
 
+pytestmark = pytest.mark.sim
+
 TWO = """name: slips
 defaults: {speed_mps: 1.0, tolerance_m: 0.05, tolerance_deg: 2.0, measure_s: 8}
 waypoints:

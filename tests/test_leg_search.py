@@ -90,6 +90,7 @@ def test_a_leg_that_fits_no_margin_at_all_fails_at_once_for_the_approachs_failur
     assert search.failure is Found.NO_LEG and nav.hold is None
 
 
+@pytest.mark.wallclock
 def test_in_real_time_the_leg_is_planned_in_a_worker_and_the_tick_goes_on():
     robot, mission = load_robot(), load_mission(ROOT / "missions" / "field.yaml")
     target = target_of(next(wp for wp in mission.waypoints if wp.id == "plot-d"))
@@ -123,6 +124,7 @@ ROOMY_AND_EDGE = ("name: doubt\nboundary: [{x: -8, y: -8}, {x: 22, y: -8}, {x: 2
                   "  - {id: mid, x: 7.0, y: 7.0, heading_deg: 90, tasks: [lower_chamber, measure, raise_chamber]}\n")
 
 
+@pytest.mark.sim
 @pytest.mark.parametrize("grade", ["standalone", "rtk_fixed"])
 def test_a_standalone_gps_skips_the_plot_it_has_no_room_for_and_measures_the_rest(tmp_path, grade):
     """The edge plot is 1.3 m from the boundary: room for an RTK fix, none for a standalone fix's
@@ -200,6 +202,7 @@ def test_a_pause_does_not_give_a_doubt_hold_a_fresh_deadline(tmp_path):
     assert search.tick(10.0, pose).status is Status.FAILURE and search.failure is Found.NO_ROOM
 
 
+@pytest.mark.wallclock
 def test_a_dead_planning_worker_is_given_up_and_the_tick_plans_instead(tmp_path):
     nav, runner = navigation(tmp_path)
     runner.position_sigma = 0.02

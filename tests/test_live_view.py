@@ -38,6 +38,7 @@ def own_rerun_config(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
 
 
+@pytest.mark.wallclock
 @needs_viewer
 def test_view_streams_to_a_viewer_listening_on_loopback(tmp_path, own_rerun_config):
     port = _free_port()

@@ -34,6 +34,7 @@ def _records(tmp_path):
         return [dict(r) for r in db.execute("SELECT * FROM measurements ORDER BY id")]
 
 
+@pytest.mark.sim
 def test_the_demo_ends_with_a_flux_per_plot_near_the_truth(tmp_path, capsys):
     scenario = tmp_path / "soil.yaml"
     scenario.write_text("gas: {fluxes: {plot-1: 150, plot-2: 60}}\n")
@@ -59,6 +60,7 @@ def test_the_demo_ends_with_a_flux_per_plot_near_the_truth(tmp_path, capsys):
     assert [n for _, n in counts] == [pytest.approx(61, abs=1), pytest.approx(46, abs=1)]
 
 
+@pytest.mark.sim
 def test_an_analyzer_that_goes_silent_holds_flags_and_redoes(tmp_path):
     # plot-1's chamber is down from about 16 s; the analyzer is silent from 30 s for 10 s
     summary = _run(tmp_path, "gas: {fluxes: {plot-1: 100}}\n"
@@ -77,6 +79,7 @@ def test_an_analyzer_that_goes_silent_holds_flags_and_redoes(tmp_path):
     assert summary["sensors"]["gas"]["accepted"] > 100
 
 
+@pytest.mark.sim
 def test_a_restart_of_the_analyzer_mid_measurement_loses_nothing(tmp_path):
     summary = _run(tmp_path, "gas: {fluxes: {plot-1: 100}}\nfaults: [{at_s: 40, kind: gas_restart}]\n")
     assert summary["outcome"] == "completed" and summary["sensors"]["gas"]["header"] == 2
@@ -85,6 +88,7 @@ def test_a_restart_of_the_analyzer_mid_measurement_loses_nothing(tmp_path):
     assert records[0]["flux_n"] >= 55  # the columns found again by name after the new header
 
 
+@pytest.mark.sim
 def test_without_an_analyzer_a_measurement_is_a_timer_that_says_so(tmp_path):
     summary = _run(tmp_path, "{}\n", gas_device="none")
     assert summary["outcome"] == "completed"
@@ -93,6 +97,7 @@ def test_without_an_analyzer_a_measurement_is_a_timer_that_says_so(tmp_path):
     assert all(r["flags"] == "no_analyzer" and r["flux"] is None for r in _records(tmp_path))
 
 
+@pytest.mark.sim
 def test_continue_after_an_analyzer_silent_pause_is_a_fresh_closure_kept_beside_the_old(tmp_path):
     mission = tmp_path / "continue.yaml"
     mission.write_text(DEMO.read_text().replace("measure_s: 60}", "measure_s: 60, measure_interrupted: continue}"))
@@ -111,6 +116,7 @@ def test_continue_after_an_analyzer_silent_pause_is_a_fresh_closure_kept_beside_
     assert kept[records[0]["id"]] >= 15 and kept[records[1]["id"]] >= 55  # both series kept
 
 
+@pytest.mark.wallclock
 def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(tmp_path, monkeypatch):
     """gasfluxes' f.detect simulates hundreds of zero-flux series (~0.5 s), longer than the
     controllers' 300 ms watch on the master heartbeat: in real time the fits run off the tick,
@@ -144,6 +150,7 @@ def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(t
     assert [w["flux"]["value"] for w in summary["waypoints"]] == pytest.approx([r["flux"] for r in records], abs=1e-3)
 
 
+@pytest.mark.wallclock
 def test_a_fit_that_never_ends_closes_the_record_without_a_flux_at_its_deadline(tmp_path, monkeypatch):
     import threading
 

@@ -113,6 +113,7 @@ def test_parks_within_tolerance_on_the_simulated_robot(robot):
         assert result.true_error_m <= 0.05 and result.true_error_deg <= 2.0
 
 
+@pytest.mark.sim
 def test_gps_jump_near_the_goal_neither_ends_nor_diverges(robot):
     """The thesis robot stopped early when GPS jumped 1 m from the goal. A 1.5 m jump when
     r = 0.8 m must neither end the approach early nor make it diverge."""

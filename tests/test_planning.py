@@ -140,6 +140,7 @@ def test_validate_refuses_a_plot_that_cannot_be_parked_on_naming_it(tmp_path, ca
     assert f"{path}:{line}: {field}: " in err and why in err, err
 
 
+@pytest.mark.sim
 def test_run_refuses_an_unreachable_plot_before_anything_moves(tmp_path):
     path = write(tmp_path, EDGE.replace("x: 10.0, y: 0.0, heading_deg: 270", "x: 11.5, y: 0.0, heading_deg: 90"))
     out = subprocess.run([sys.executable, "-m", "missionbot.cli", "run", str(path), "--no-record",

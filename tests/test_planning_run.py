@@ -11,6 +11,8 @@ from missionbot.config.mission import load_mission
 from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.trials.footprint import FootprintChecker
 
+pytestmark = pytest.mark.sim
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -13,6 +13,7 @@ from missionbot.record.recorder import read_recording  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.sim
 def test_recording_holds_transitions_and_path(tmp_path, capsys):
     summary_path = tmp_path / "s.json"
     assert main(["run", str(ROOT / "missions/demo.yaml"), "--db", str(tmp_path / "j.db"),
@@ -64,6 +65,7 @@ def test_recording_holds_transitions_and_path(tmp_path, capsys):
     assert Path(summary["recording"]).with_suffix(".png").stat().st_size > 10_000
 
 
+@pytest.mark.sim
 def test_no_record_writes_none(tmp_path):
     summary_path = tmp_path / "s.json"
     assert main(["run", str(ROOT / "missions/short.yaml"), "--db", str(tmp_path / "j.db"), "--no-record",

@@ -8,6 +8,10 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.wallclock
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
