@@ -1,9 +1,27 @@
-"""lat/lon ↔ local ENU metres: transverse Mercator (k = 1) centred on a datum, by pyproj."""
+"""The shared frames: lat/lon ↔ local ENU metres (transverse Mercator, k = 1, centred on a datum,
+by pyproj) and compass degrees (0 = north, clockwise, as on a map) ↔ ENU yaw (rad, 0 = east,
+counter-clockwise)."""
 from __future__ import annotations
 
+import logging
+import math
 from functools import lru_cache
 
 from pyproj import Transformer
+
+logger = logging.getLogger(__name__)
+
+
+def compass_deg_to_yaw(heading_deg: float) -> float:
+    """A compass heading as ENU yaw, wrapped to ±π."""
+    yaw = math.radians(90.0 - heading_deg)
+    # messages.wrap_angle's formula, written out: geodesy and messages are siblings that never import each other
+    return math.atan2(math.sin(yaw), math.cos(yaw))
+
+
+def yaw_to_compass_deg(yaw: float) -> float:
+    """ENU yaw as a compass heading in [0, 360)."""
+    return (90.0 - math.degrees(yaw)) % 360.0
 
 
 @lru_cache(maxsize=8)

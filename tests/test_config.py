@@ -3,7 +3,8 @@ from pathlib import Path
 import pytest
 
 from missionbot.config.robot import load_robot
-from missionbot.config.mission import compass_deg_to_yaw, load_mission, yaw_to_compass_deg
+from missionbot.config.mission import load_mission
+from missionbot.geodesy import compass_deg_to_yaw, yaw_to_compass_deg
 from missionbot.config.yamlsource import ConfigError
 
 ROBOT = Path(__file__).resolve().parent.parent / "robots" / "field.yaml"
@@ -53,6 +54,19 @@ def test_compass_and_enu_conventions():
     assert compass_deg_to_yaw(0) == pytest.approx(1.5707963)  # north
     assert compass_deg_to_yaw(180) == pytest.approx(-1.5707963)  # south
     assert yaw_to_compass_deg(compass_deg_to_yaw(237.5)) == pytest.approx(237.5)
+
+
+def test_compass_yaw_lies_in_the_wrap_range_of_messages():
+    """geodesy writes messages.wrap_angle's wrap out (it may not import messages): the same value to the bit."""
+    import math
+
+    from missionbot.messages import wrap_angle
+
+    for tenth in range(0, 3601):
+        heading = tenth / 10.0
+        assert compass_deg_to_yaw(heading) == wrap_angle(math.radians(90.0 - heading))
+    assert abs(compass_deg_to_yaw(270.0)) == pytest.approx(math.pi)  # west (atan2 gives −π here)
+    assert yaw_to_compass_deg(-math.pi / 2) == 180.0 and yaw_to_compass_deg(math.pi / 2) == 0.0
 
 
 def test_geodetic_mission_is_in_metres():

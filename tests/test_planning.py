@@ -290,7 +290,7 @@ waypoints:
 
 
 def test_a_plot_whose_line_hugs_the_edge_is_curved_into_where_a_staging_turn_would_sweep_the_margin(tmp_path, monkeypatch):
-    from missionbot.config.mission import compass_deg_to_yaw
+    from missionbot.geodesy import compass_deg_to_yaw
     from missionbot.planning.legs import LegPlanner
 
     path = tmp_path / "edge.yaml"

@@ -308,7 +308,8 @@ def _plot_checkers(cfg: RandomPlots, poly, keep_outs):
     """(plot_fits(x, y, heading_deg): the default robot can park there and approach it, plan_fits(plots):
     every leg of their plan from the start fits), the planner's checks."""
     from missionbot.behaviors.controllers import planner_for
-    from missionbot.config.mission import Mission, Task, Waypoint, compass_deg_to_yaw
+    from missionbot.config.mission import Mission, Task, Waypoint
+    from missionbot.geodesy import compass_deg_to_yaw
     from missionbot.config.scenario import Scenario
 
     robot = load_robot()

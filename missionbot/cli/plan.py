@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from missionbot.config.robot import load_robot
-    from missionbot.config.mission import load_mission, yaw_to_compass_deg
+    from missionbot.config.mission import load_mission
+    from missionbot.geodesy import yaw_to_compass_deg
     from missionbot.behaviors.controllers import planner_for
     from missionbot.planning.plan import ordered, refuse_unreachable
     from missionbot.config.scenario import Scenario, load_scenario

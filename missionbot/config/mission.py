@@ -9,20 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Optional
 
-from missionbot.geodesy import LocalFrame
-from missionbot.messages import wrap_angle
+from missionbot.geodesy import LocalFrame, compass_deg_to_yaw
+from missionbot.geodesy import yaw_to_compass_deg  # noqa: F401  (trials/nav_trial.py still imports it from here)
 from missionbot.config.yamlsource import ConfigError, LocatedDict, bind, load_yaml
 
 TASK_NAMES = ("lower_chamber", "measure", "raise_chamber", "wait")
 SAME_PLOT_M = 0.01  # waypoints this close are one plot visited again
-
-
-def compass_deg_to_yaw(heading_deg: float) -> float:
-    return wrap_angle(math.radians(90.0 - heading_deg))
-
-
-def yaw_to_compass_deg(yaw: float) -> float:
-    return (90.0 - math.degrees(yaw)) % 360.0
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Literal, Optional
 
 from missionbot.messages import Pose, Side
-from missionbot.config.mission import compass_deg_to_yaw
+from missionbot.geodesy import compass_deg_to_yaw
 from missionbot.config.yamlsource import ConfigError, bind, load_yaml
 
 logger = logging.getLogger(__name__)

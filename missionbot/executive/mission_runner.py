@@ -18,7 +18,8 @@ from missionbot.behaviors.graceful import MotionLimits
 from missionbot.behaviors.park import PrecisionPark
 from missionbot.config.robot import RobotConfig
 from missionbot.messages import DriveCommand, Pose
-from missionbot.config.mission import Mission, yaw_to_compass_deg
+from missionbot.config.mission import Mission
+from missionbot.geodesy import yaw_to_compass_deg
 from missionbot.record.journal import FluxFields, Journal, Progress
 from missionbot.fsm import mission as m
 from missionbot.executive.measurement_close import close_measurement
