@@ -12,6 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
+from shapely.geometry import Point
+
+from missionbot.config.field_shape import boundary_polygon, covers_point, prepared
 from missionbot.config.robot import load_robot
 from missionbot.config.scenario import FaultName
 from missionbot.config.yamlsource import ConfigError, LocatedDict, LocatedList, bind, load_yaml
@@ -266,15 +269,20 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_pla
     """N plots inside the boundary polygon, at least min_spacing_m apart, each with a heading; with
     ``whole_plan``, drawn again (a few times) until every leg of the plan from the start fits."""
     poly = [(p["x"], p["y"]) for p in cfg.boundary]
+    outline = prepared(boundary_polygon(poly))
     xs, ys = [p[0] for p in poly], [p[1] for p in poly]
+
+    def inside(x: float, y: float, edge_m: float) -> bool:
+        """In the field and at least ``edge_m`` from its boundary line."""
+        return covers_point(outline, x, y) and outline.boundary.distance(Point(x, y)) >= edge_m
+
     keep_outs = []
     for _ in range(cfg.keep_outs * 50):
         if len(keep_outs) == cfg.keep_outs:
             break
         x, y, w, h = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys)), rng.uniform(0.5, 2), rng.uniform(0.5, 2)
         clear_of_start = x > 2.5 or y > 2.5 or x + w < -2.5 or y + h < -2.5  # the robot starts at (0, 0)
-        if clear_of_start and all(_inside(poly, cx, cy) and _edge_distance(poly, cx, cy) >= 2.0
-                                  for cx, cy in ((x, y), (x + w, y + h))):
+        if clear_of_start and all(inside(cx, cy, 2.0) for cx, cy in ((x, y), (x + w, y + h))):
             keep_outs.append((x, y, w, h))
     plot_fits, plan_fits = _plot_checkers(cfg, poly, keep_outs)
     for _ in range(MISSION_TRIES if whole_plan else 1):  # a leg that fits nowhere in its plan: drawn again
@@ -284,7 +292,7 @@ def random_plots_yaml(cfg: RandomPlots, rng: random.Random, name: str, whole_pla
                 break
             x, y = rng.uniform(min(xs), max(xs)), rng.uniform(min(ys), max(ys))
             heading = rng.uniform(0, 360)  # facing any way, out of the field too
-            if _inside(poly, x, y) and _edge_distance(poly, x, y) >= cfg.margin_m and math.hypot(x, y) >= 2.5 \
+            if inside(x, y, cfg.margin_m) and math.hypot(x, y) >= 2.5 \
                     and all(math.hypot(x - px, y - py) >= cfg.min_spacing_m for px, py, _ in plots) \
                     and all(not (kx - 1.5 <= x <= kx + w + 1.5 and ky - 1.5 <= y <= ky + h + 1.5)
                             for kx, ky, w, h in keep_outs) and plot_fits(x, y, heading):
@@ -330,23 +338,6 @@ def _plot_checkers(cfg: RandomPlots, poly, keep_outs):
         return not planner_for(mission, robot).plan(Scenario().start.pose).problems
 
     return fits, whole
-
-
-def _edge_distance(poly, x, y) -> float:
-    best = math.inf
-    for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1]):
-        dx, dy = x2 - x1, y2 - y1
-        u = max(0.0, min(1.0, ((x - x1) * dx + (y - y1) * dy) / max(dx * dx + dy * dy, 1e-12)))
-        best = min(best, math.hypot(x - (x1 + u * dx), y - (y1 + u * dy)))
-    return best
-
-
-def _inside(poly, x, y) -> bool:
-    inside = False
-    for (x1, y1), (x2, y2) in zip(poly, poly[1:] + poly[:1]):
-        if (y1 > y) != (y2 > y) and x < (x2 - x1) * (y - y1) / (y2 - y1) + x1:
-            inside = not inside
-    return inside
 
 
 def draw_scenario(generators: dict, rng: random.Random, window_s: tuple[float, float] = (3.0, 120.0)):

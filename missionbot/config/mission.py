@@ -4,14 +4,19 @@ Headings in the file are compass degrees (0 = north, clockwise, as on a map); in
 ENU yaw in radians (0 = east, counter-clockwise)."""
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal, Optional
 
 from missionbot.geodesy import LocalFrame, compass_deg_to_yaw
 from missionbot.geodesy import yaw_to_compass_deg  # noqa: F401  (trials/nav_trial.py still imports it from here)
+from missionbot.config.field_shape import boundary_polygon, covers_point, keep_out_polygon, prepared
 from missionbot.config.yamlsource import ConfigError, LocatedDict, bind, load_yaml
+
+logger = logging.getLogger(__name__)
 
 TASK_NAMES = ("lower_chamber", "measure", "raise_chamber", "wait")
 SAME_PLOT_M = 0.01  # waypoints this close are one plot visited again
@@ -188,15 +193,14 @@ class Mission:
     order: str = "as_given"
     lines: dict = field(default_factory=dict, compare=False)  # field -> line in the file, for planning's errors
 
+    @cached_property
+    def outline(self):
+        """The boundary as a prepared shapely polygon (field_shape's, as the planner's field), or None."""
+        return prepared(boundary_polygon(self.boundary)) if self.boundary else None
+
     def inside(self, x: float, y: float) -> bool:
-        """Point in the field boundary (ray casting); True when there is no boundary."""
-        if not self.boundary:
-            return True
-        inside, points = False, self.boundary
-        for (x1, y1), (x2, y2) in zip(points, points[1:] + points[:1]):
-            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
-                inside = not inside
-        return inside
+        """The point in the field, its boundary line included (field_shape); True when there is no boundary."""
+        return self.outline is None or covers_point(self.outline, x, y)
 
 
 def _parse_task(item: Any, file: str, line: int, where: str, defaults: Defaults) -> Task:
@@ -284,8 +288,9 @@ def load_mission(path: str | Path) -> Mission:
                           f"{where}.tasks", tasks)
     boundary = _boundary(spec, data, frame, file)
     if boundary is not None:
+        outline = prepared(boundary_polygon(boundary))
         for i, wp in enumerate(waypoints):
-            if not Mission("", file, (), None, boundary).inside(wp.x, wp.y):
+            if not covers_point(outline, wp.x, wp.y):
                 raise ConfigError(file, data["waypoints"].line_of(i), f"waypoints[{i}]",
                                   f"{wp.id} lies outside the field boundary")
     keep_outs = _keep_outs(spec, data, frame, file)
@@ -319,10 +324,11 @@ def _keep_outs(spec: MissionSpec, data, frame, file: str):
 
 def _check_plot_places(file: str, lines: dict, waypoints: list, keep_outs: tuple, clearance: float) -> None:
     """A plot inside a keep-out, or closer than plot_clearance_m to another plot, is refused."""
+    shapes = [prepared(keep_out_polygon(k)) for k in keep_outs]
     for i, wp in enumerate(waypoints):
         where = f"waypoints[{i}]"
-        for k, polygon in enumerate(keep_outs):
-            if Mission("", file, (), None, polygon).inside(wp.x, wp.y):
+        for k, shape in enumerate(shapes):
+            if covers_point(shape, wp.x, wp.y):
                 raise ConfigError(file, lines[where], where, f"{wp.id} lies inside keep_out[{k}]")
         for j, other in enumerate(waypoints[:i]):
             distance = math.hypot(wp.x - other.x, wp.y - other.y)

@@ -10,6 +10,8 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
+from missionbot.config.field_shape import boundary_polygon, covers_point, keep_out_polygon
+
 logger = logging.getLogger(__name__)
 
 FAR = 1e4
@@ -28,11 +30,9 @@ class Field:
                  margin_m: float = 0.3):
         self._given = (boundary, keep_outs)
         self.bounded = bool(boundary)
-        self.boundary = Polygon(boundary) if boundary else Polygon(
+        self.boundary = boundary_polygon(boundary) if boundary else Polygon(
             [(-FAR, -FAR), (FAR, -FAR), (FAR, FAR), (-FAR, FAR)])
-        if not self.boundary.is_valid:
-            self.boundary = shapely.make_valid(self.boundary).buffer(0)
-        self.keep_outs = [Polygon(k).buffer(0) for k in keep_outs]
+        self.keep_outs = [keep_out_polygon(k) for k in keep_outs]
         self.plots = list(plots)
         self.clearance = clearance_m
         self.margin = margin_m
@@ -119,10 +119,10 @@ class Field:
         return out
 
     def axle_clearance(self, x: float, y: float) -> float:
-        """Distance of a point to the boundary (inf without one); 0 when outside it."""
+        """Distance of a point to the boundary (inf without one); 0 when outside it or on it."""
         if not self.bounded:
             return math.inf
-        if not shapely.contains_xy(self.boundary, x, y):
+        if not covers_point(self.boundary, x, y):
             return 0.0
         return float(shapely.distance(self.boundary.exterior, Point(x, y)))
 
