@@ -154,8 +154,9 @@ def execute(job: RunJob, keep: Path | None = None) -> dict:
 
 
 def _records(db: Path) -> list[tuple]:
-    import sqlite3
+    """(waypoint_id, status) of every measurement record the run journaled, in the order they opened."""
+    from missionbot.record.journal import JournalReader
 
-    with sqlite3.connect(db) as conn:
-        return conn.execute("SELECT waypoint_id, status FROM measurements ORDER BY id").fetchall()
+    with JournalReader(db) as journal:
+        return [(r["waypoint_id"], r["status"]) for r in journal.measurements()]
 

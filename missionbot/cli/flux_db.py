@@ -5,14 +5,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import math
-import sqlite3
 import sys
 from pathlib import Path
 
 from missionbot.behaviors.measure import Sample, compute_flux
 from missionbot.config.robot import load_robot
 from missionbot.config.yamlsource import ConfigError
+from missionbot.record.journal import JournalReader
+
+logger = logging.getLogger(__name__)
 
 
 def _dead_band(text: str | None):
@@ -43,21 +46,14 @@ def run(args) -> int:
         return 2
     chamber = robot.chamber if args.tubing_lag_s is None else \
         dataclasses.replace(robot.chamber, tubing_lag_s=args.tubing_lag_s)
-    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-    con.row_factory = sqlite3.Row
-    try:
-        run_id = args.run if args.run is not None else con.execute("SELECT MAX(id) FROM runs").fetchone()[0]
-        rows = con.execute("SELECT * FROM measurements WHERE run_id = ? AND gas IS NOT NULL ORDER BY id",
-                           (run_id,)).fetchall()
-        sample_columns = {r[1] for r in con.execute("PRAGMA table_info(samples)")}
-        h2o = "h2o" if "h2o" in sample_columns else "NULL"
+    with JournalReader(path) as journal:
+        run_id = args.run if args.run is not None else journal.latest_run_id()
+        rows = journal.measurements_with_series(run_id)
         out = []
         for row in rows:
-            samples = [Sample(t, instrument, diag, value if value is not None else math.nan, bool(ok),
-                              water if water is not None else math.nan)
-                       for t, instrument, diag, value, ok, water in con.execute(
-                           f"SELECT t, instrument_time, diag, value, ok, {h2o} FROM samples "
-                           "WHERE measurement_id = ? ORDER BY rowid", (row["id"],))]
+            samples = [Sample(s.t, s.instrument_time, s.diag, s.value if s.value is not None else math.nan, s.ok,
+                              s.h2o if s.h2o is not None else math.nan)
+                       for s in journal.kept_samples(row["id"])]
             if row["closure_t"] is None or not samples:
                 out.append({"id": row["id"], "waypoint_id": row["waypoint_id"], "status": row["status"],
                             "error": "no series kept"})
@@ -69,8 +65,6 @@ def run(args) -> int:
                         "method": result.method, "n": result.n, "dead_band_s": result.dead_band_s,
                         "mdf": result.mdf, "f_detect": result.f_detect, "flags": list(result.flags),
                         **({"error": result.error} if result.error else {})})
-    finally:
-        con.close()
     if not rows:
         print(f"{path}: run {run_id}: no measurements with an analyzer series", file=sys.stderr)
     for record in out:

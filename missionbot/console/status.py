@@ -2,42 +2,31 @@
 from __future__ import annotations
 
 import json
+import logging
 import time
 from pathlib import Path
 
 from missionbot.console import format as fmt
 from missionbot.console.live import LIVE_STALE_S, live_path
 from missionbot.console.snapshot_json import snapshot_from_json
+from missionbot.record.journal import JournalReader
+
+logger = logging.getLogger(__name__)
+
+# what a plot's line shows of its records, of every run in the resume chain
+PLOT_FIELDS = ("waypoint_id", "status", "flux", "flux_se", "flux_method", "flags", "run_id", "end_utc", "x", "y")
 
 
 def status_of(db: str, run: int | None = None) -> dict:
     """The facts of a run: the journal's record, its progress, its plots, and the live snapshot."""
-    import sqlite3
-
-    uri = f"file:{Path(db).resolve()}?mode=ro"
-    con = sqlite3.connect(uri, uri=True)
-    con.row_factory = sqlite3.Row
-    try:
-        row = con.execute("SELECT * FROM runs WHERE id = ?", (run,)).fetchone() if run is not None else \
-            con.execute("SELECT * FROM runs ORDER BY id DESC LIMIT 1").fetchone()
-        if row is None:
+    with JournalReader(db) as journal:
+        info = journal.run(run)
+        if info is None:
             raise LookupError(f"{db}: no run {run}" if run is not None else f"{db}: no run yet")
-        info = dict(row)
-        progress = con.execute("SELECT * FROM progress WHERE mission = ?", (info["mission"],)).fetchone()
-        chain, rid = [], info["id"]
-        while rid is not None and rid not in chain:
-            chain.append(rid)
-            parent = con.execute("SELECT resumed_from FROM runs WHERE id = ?", (rid,)).fetchone()
-            rid = parent[0] if parent else None
-        marks = ",".join("?" * len(chain))
-        plots = [dict(r) for r in con.execute(
-            f"SELECT waypoint_id, status, flux, flux_se, flux_method, flags, run_id, end_utc, x, y "
-            f"FROM measurements WHERE run_id IN ({marks}) ORDER BY id", chain)]
-        actions = [dict(r) for r in con.execute("SELECT t, utc, source, action FROM operator_actions "
-                                                "WHERE run_id = ? ORDER BY t", (info["id"],))] \
-            if con.execute("SELECT 1 FROM sqlite_master WHERE name = 'operator_actions'").fetchone() else []
-    finally:
-        con.close()
+        progress = journal.progress_row(info["mission"])
+        plots = [{key: r[key] for key in PLOT_FIELDS}
+                 for r in journal.measurements_of_runs(None, journal.run_chain(info["id"]))]
+        actions = journal.operator_actions(info["id"])
     directory = Path(db).parent
     summary_file = directory / f"{info['mission']}-{info['id']}.json"
     summary = json.loads(summary_file.read_text()) if summary_file.exists() else None
@@ -51,7 +40,7 @@ def status_of(db: str, run: int | None = None) -> dict:
     else:
         state = "not heard from (killed, or stopped without an end)" if live is not None else \
             "unfinished (no live summary tells whether it still runs)"
-    return {"run": info, "state": state, "progress": dict(progress) if progress else None, "plots": plots,
+    return {"run": info, "state": state, "progress": progress, "plots": plots,
             "live": live, "live_age_s": None if age is None else round(age, 1), "summary": summary,
             "operator_actions": actions}
 

@@ -1,7 +1,11 @@
 """The robot's SQLite journal: runs, mission progress (committed before every phase change) and
 measurement records. A kill -9 at any moment leaves the last committed phase, so a restart
 resumes there; a measurement is 'started' before the chamber reports down and 'completed' only
-when its time is in, so nothing is counted twice."""
+when its time is in, so nothing is counted twice.
+
+The only module that knows the schema: ``Journal`` writes (and reads), ``JournalReader`` opens a
+journal read-only (``missionbot status``, the web console, the flux recomputation, the campaign's
+checks) and never changes it, not even to add the columns a newer release knows."""
 from __future__ import annotations
 
 import datetime
@@ -77,7 +81,103 @@ class Progress:
     operator_shift: bool = False  # the operator moved the estimate onto a GPS step: later plots say so
 
 
-class Journal:
+@dataclass(frozen=True)
+class KeptSample:
+    """One analyzer record kept with its measurement (h2o None in a journal older than the column)."""
+
+    t: float
+    instrument_time: float | None
+    diag: int | None
+    value: float | None
+    ok: bool
+    h2o: float | None
+
+
+def _dicts(cur: sqlite3.Cursor) -> list[dict]:
+    names = [c[0] for c in cur.description]
+    return [dict(zip(names, row)) for row in cur.fetchall()]
+
+
+class _Reads:
+    """The journal's queries, on ``self.db``: shared by the writer and the read-only reader."""
+
+    db: sqlite3.Connection
+
+    def close(self) -> None:
+        self.db.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, value, tb) -> bool:
+        self.close()
+        return False
+
+    def run(self, run_id: int | None = None) -> dict | None:
+        """A run's row (the latest without ``run_id``), or None."""
+        cur = self.db.execute("SELECT * FROM runs WHERE id = ?", (run_id,)) if run_id is not None else \
+            self.db.execute("SELECT * FROM runs ORDER BY id DESC LIMIT 1")
+        rows = _dicts(cur)
+        return rows[0] if rows else None
+
+    def latest_run_id(self) -> int | None:
+        return self.db.execute("SELECT MAX(id) FROM runs").fetchone()[0]
+
+    def run_chain(self, run_id: int) -> list[int]:
+        """A run and the runs it resumed, back to the first."""
+        chain = []
+        while run_id is not None and run_id not in chain:
+            chain.append(run_id)
+            row = self.db.execute("SELECT resumed_from FROM runs WHERE id = ?", (run_id,)).fetchone()
+            run_id = row[0] if row else None
+        return chain
+
+    def progress_row(self, mission: str) -> dict | None:
+        """The mission's progress row as stored (with ``updated_utc``), or None."""
+        rows = _dicts(self.db.execute("SELECT * FROM progress WHERE mission = ?", (mission,)))
+        return rows[0] if rows else None
+
+    def measurements(self, mission: str | None = None) -> list[dict]:
+        query = "SELECT * FROM measurements" + (" WHERE mission = ?" if mission else "") + " ORDER BY id"
+        return _dicts(self.db.execute(query, (mission,) if mission else ()))
+
+    def measurements_of_runs(self, mission: str | None, run_ids: list[int]) -> list[dict]:
+        """The records of these runs (of ``mission`` only, where given), in the order they opened."""
+        marks = ",".join("?" * len(run_ids))
+        query = f"SELECT * FROM measurements WHERE run_id IN ({marks})" + (" AND mission = ?" if mission else "")
+        return _dicts(self.db.execute(query + " ORDER BY id", (*run_ids, mission) if mission else tuple(run_ids)))
+
+    def measurements_with_series(self, run_id: int) -> list[dict]:
+        """A run's records that kept an analyzer series (a gas was measured), in the order they opened."""
+        return [r for r in self.measurements_of_runs(None, [run_id]) if r.get("gas") is not None]
+
+    def kept_samples(self, measurement_id: int) -> list[KeptSample]:
+        """A measurement's analyzer records, in the order they arrived."""
+        has_h2o = "h2o" in self._columns("samples")
+        rows = self.db.execute(f"SELECT t, instrument_time, diag, value, ok, {'h2o' if has_h2o else 'NULL'} "
+                               "FROM samples WHERE measurement_id = ? ORDER BY rowid", (measurement_id,))
+        return [KeptSample(t, instrument, diag, value, bool(ok), h2o) for t, instrument, diag, value, ok, h2o in rows]
+
+    def operator_actions(self, run_id: int) -> list[dict]:
+        """What operators did from outside the pad in a run (none in a journal older than the table)."""
+        if self.db.execute("SELECT 1 FROM sqlite_master WHERE name = 'operator_actions'").fetchone() is None:
+            return []
+        return _dicts(self.db.execute("SELECT t, utc, source, action FROM operator_actions WHERE run_id = ? "
+                                      "ORDER BY t", (run_id,)))
+
+    def _columns(self, table: str) -> set[str]:
+        return {row[1] for row in self.db.execute(f"PRAGMA table_info({table})")}
+
+
+class JournalReader(_Reads):
+    """A journal opened read-only: it must exist, and nothing is written to it."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.db = sqlite3.connect(self.path.resolve().as_uri() + "?mode=ro", uri=True)
+
+
+class Journal(_Reads):
     def __init__(self, path: str | Path, durable: bool = True):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -87,13 +187,10 @@ class Journal:
         self.db.executescript(SCHEMA)
         for table, columns in (("measurements", FLUX_COLUMNS), ("progress", PROGRESS_COLUMNS),
                                ("samples", SAMPLE_COLUMNS)):
-            have = {row[1] for row in self.db.execute(f"PRAGMA table_info({table})")}
+            have = self._columns(table)
             for name, kind in columns.items():
                 if name not in have:
                     self.db.execute(f"ALTER TABLE {table} ADD COLUMN {name} {kind}")
-
-    def close(self) -> None:
-        self.db.close()
 
     # -- runs ---------------------------------------------------------------------------------
     def start_run(self, mission: str, source: str, robot: str, seed: int, resumed_from: int | None) -> int:
@@ -178,25 +275,6 @@ class Journal:
                           chamber: str = "down") -> None:
         self.db.execute("UPDATE measurements SET end_t = ?, end_utc = ?, measured_s = ?, status = ?, chamber = ? "
                         "WHERE id = ?", (t, utc_now(), measured_s, status, chamber, measurement_id))
-
-    def run_chain(self, run_id: int) -> list[int]:
-        """A run and the runs it resumed, back to the first."""
-        chain = []
-        while run_id is not None and run_id not in chain:
-            chain.append(run_id)
-            row = self.db.execute("SELECT resumed_from FROM runs WHERE id = ?", (run_id,)).fetchone()
-            run_id = row[0] if row else None
-        return chain
-
-    def measurements_of_runs(self, mission: str, run_ids: list[int]) -> list[dict]:
-        runs = set(run_ids)
-        return [r for r in self.measurements(mission) if r["run_id"] in runs]
-
-    def measurements(self, mission: str | None = None) -> list[dict]:
-        query = "SELECT * FROM measurements" + (" WHERE mission = ?" if mission else "") + " ORDER BY id"
-        cur = self.db.execute(query, (mission,) if mission else ())
-        names = [c[0] for c in cur.description]
-        return [dict(zip(names, row)) for row in cur.fetchall()]
 
     def log_action(self, run_id: int, t: float, source: str, action: str) -> None:
         """An operator's action from outside the pad (the web console), with where it came from."""
