@@ -330,7 +330,7 @@ def test_random_campaign_missions_are_drawn_again_until_every_leg_from_the_start
     import random
 
     from missionbot.campaign.execute import streams
-    from missionbot.campaign.spec import RandomPlots, random_plots_yaml
+    from missionbot.campaign.random_mission import RandomPlots, random_plots_yaml
 
     cfg = RandomPlots(n=3, measure_s=30, boundary=[{"x": -5, "y": -5}, {"x": 25, "y": -5}, {"x": 25, "y": 25},
                                                     {"x": -5, "y": 25}])
