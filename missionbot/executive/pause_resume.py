@@ -9,6 +9,7 @@ from missionbot.behaviors.chamber import Measurement
 from missionbot.messages import DriveCommand, Pose
 from missionbot.record.journal import FluxFields
 from missionbot.fsm import mission as m
+from missionbot.executive.motion_phases import begin_navigate
 
 logger = logging.getLogger("missionbot.executive.mission_runner")
 
@@ -70,5 +71,5 @@ def resuming(runner, now: float, pose: Pose | None) -> DriveCommand:
                 (i for i in range(runner.task_index, -1, -1) if runner.waypoint.tasks[i].kind == "lower_chamber"),
                 runner.task_index)
         runner._fire("resume_navigate", m.NAVIGATE, f"resume after {runner.pause_reason}")
-        runner._begin_navigate(now, pose)
+        begin_navigate(runner, now, pose)
     return DriveCommand.stop()
