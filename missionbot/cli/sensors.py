@@ -9,7 +9,7 @@ from pathlib import Path
 from missionbot.drivers.gps_nmea import GpsReceiver, open_port
 from missionbot.drivers.imu_3dmgx3 import Imu3dmGx3
 from missionbot.drivers.licor import LicorParser
-from missionbot.geodesy import LocalFrame
+from missionbot.geodesy import LocalFrame, yaw_to_compass_deg
 from missionbot.messages import GpsFix, GpsVelocity
 
 CHUNK = 4096
@@ -76,7 +76,7 @@ def gps_watch(args) -> int:
                 text = (f"{item.utc:>10} {item.talker} q={int(item.quality)} sats={sats} "
                         f"hdop={hdop} {item.lat:.8f} {item.lon:.8f}  x={item.x:9.3f} y={item.y:9.3f} σ={item.sigma:.2f}")
             elif isinstance(item, GpsVelocity):
-                course = None if item.course is None else round((90.0 - math.degrees(item.course)) % 360.0, 2)
+                course = None if item.course is None else round(yaw_to_compass_deg(item.course), 2)
                 record = {"speed_mps": round(item.speed, 3), "course_deg": course}
                 text = f"{'':>10} speed={item.speed:6.2f} m/s course={course}"
             _emit(record, args.json, text)

@@ -3,7 +3,12 @@ robot's pose with its 95 % ellipse, the planned and the driven path. Pure text, 
 from __future__ import annotations
 
 import html
+import logging
 import math
+
+from missionbot.geodesy import compass_deg_to_yaw
+
+logger = logging.getLogger(__name__)
 
 WIDTH, HEIGHT, PAD = 640, 440, 24
 STATE_COLOUR = {"pending": "#9e9e9e", "current": "#1e88e5", "arrived": "#fb8c00", "measured": "#43a047",
@@ -70,7 +75,7 @@ def field_svg(s, colour_by: str = "state") -> str:
         rot = -math.degrees(angle)
         out.append(f'<ellipse cx="{cx:.1f}" cy="{cy:.1f}" rx="{max(a * scale, 1.5):.1f}" ry="{max(b * scale, 1.5):.1f}" '
                    f'transform="rotate({rot:.1f} {cx:.1f} {cy:.1f})" fill="#1e88e533" stroke="#1e88e5"/>')
-        yaw = math.radians(90.0 - p.heading_deg)
+        yaw = compass_deg_to_yaw(p.heading_deg)
         tip = (cx + 14 * math.cos(yaw), cy - 14 * math.sin(yaw))
         left = (cx + 7 * math.cos(yaw + 2.5), cy - 7 * math.sin(yaw + 2.5))
         right = (cx + 7 * math.cos(yaw - 2.5), cy - 7 * math.sin(yaw - 2.5))
