@@ -72,7 +72,7 @@ def test_an_older_journal_is_read_as_it_is(tmp_path):
         assert [(s.t, s.diag, s.value, s.ok, s.h2o) for s in kept] == [(2.0, 0, 331.0, True, None),
                                                                        (1.0, 4, None, False, None)]
         assert journal.operator_actions(1) == []
-        assert "h2o" not in journal._columns("samples")
+    assert "h2o" not in {row[1] for row in sqlite3.connect(db).execute("PRAGMA table_info(samples)")}
 
 
 def test_records_with_a_series_are_the_run_s_gas_measurements(tmp_path):
