@@ -83,3 +83,16 @@ def test_records_with_a_series_are_the_run_s_gas_measurements(tmp_path):
         assert journal.measurements_with_series(second) == []  # measured without an analyzer
         assert [s.h2o for s in journal.kept_samples(journal.measurements_with_series(first)[0]["id"])] == [0.01]
         assert [r["waypoint_id"] for r in journal.measurements_of_runs("m", [first, second, 3])] == ["a", "b"]
+
+
+def test_status_reads_a_journal_being_written_as_far_as_it_is_committed(tmp_path):
+    db = tmp_path / "j.db"
+    writer = Journal(db, durable=False)
+    run = writer.start_run("m", "m.yaml", "field", 1, None)
+    writer.save_progress(Progress("m", run, 0, "a", "Navigate", 0, 0, "up"))
+    assert status_of(str(db))["progress"]["phase"] == "Navigate"
+    with writer.transaction():
+        writer.open_measurement(run, "m", "a", 1.0, 30.0, (0.0, 0.0, 0.0), (0.0, 0.0))
+        assert status_of(str(db))["plots"] == []  # not committed yet
+    assert [p["waypoint_id"] for p in status_of(str(db))["plots"]] == ["a"]
+    writer.close()
