@@ -291,7 +291,7 @@ waypoints:
 
 
 def test_a_plot_whose_line_hugs_the_edge_is_curved_into_where_a_staging_turn_would_sweep_the_margin(tmp_path, monkeypatch):
-    from missionbot.config.mission import compass_deg_to_yaw
+    from missionbot.geodesy import compass_deg_to_yaw
     from missionbot.planning.legs import LegPlanner
 
     path = tmp_path / "edge.yaml"
@@ -331,7 +331,7 @@ def test_random_campaign_missions_are_drawn_again_until_every_leg_from_the_start
     import random
 
     from missionbot.campaign.execute import streams
-    from missionbot.campaign.spec import RandomPlots, random_plots_yaml
+    from missionbot.campaign.random_mission import RandomPlots, random_plots_yaml
 
     cfg = RandomPlots(n=3, measure_s=30, boundary=[{"x": -5, "y": -5}, {"x": 25, "y": -5}, {"x": 25, "y": 25},
                                                     {"x": -5, "y": 25}])
