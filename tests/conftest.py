@@ -2,10 +2,14 @@
 
 Tiers (markers, `--strict-markers`): unit tests carry none; `sim` runs whole lockstep missions;
 `wallclock` runs in real time (ptys, sim-hw, the browser); `cluster` starts its own process pool
-or Dask cluster. Under xdist a `wallclock` or `cluster` test runs alone: it waits for the tests in
-flight on the other workers to end and none starts beside it, since its 250 ms watchdogs (or its
-own workers) must not compete for the cores. Every other test runs beside the others."""
+or Dask cluster. Under xdist a `wallclock` test runs alone: it waits for the tests in flight on
+the other workers to end and none starts beside it, since its 250 ms watchdogs must not compete
+for the cores. Every other test runs beside the others (a cluster's workers are CPU-bound, as the
+tests beside them are)."""
 import os
+import re
+import shutil
+from pathlib import Path
 
 import pytest
 from tiers import ALONE, cores
@@ -20,6 +24,22 @@ def pytest_runtest_protocol(item, nextitem):
     alone = any(item.get_closest_marker(m) for m in ALONE)
     with cores(run, alone):  # outside pytest-timeout's clock: waiting for the cores is not hanging
         yield
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def fast_chamber_robot(tmp_path) -> Path:
+    """The field robot with a 1.5 s chamber and a 1 s dead band, as a robot file: for real-time
+    runs that check the drive, the console or a resume, not the chamber's travel."""
+    text = (ROOT / "robots" / "field.yaml").read_text()
+    text = re.sub(r"travel_s: [0-9.]+", "travel_s: 1.5", text)
+    text = re.sub(r"dead_band_s: [0-9.]+", "dead_band_s: 1", text)
+    path = tmp_path / "robot.yaml"
+    path.write_text(text)
+    shutil.copy(ROOT / "robots" / "gen4.eds", tmp_path / "gen4.eds")
+    return path
 
 
 @pytest.fixture

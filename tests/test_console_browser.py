@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import socket
 import sqlite3
 import subprocess
@@ -43,16 +42,6 @@ def _browser_or_skip():
     return sync_playwright
 
 
-def _fast_chamber_robot(tmp_path: Path) -> Path:
-    text = (ROOT / "robots" / "field.yaml").read_text()
-    text = re.sub(r"travel_s: [0-9.]+", "travel_s: 1.5", text)
-    text = re.sub(r"dead_band_s: [0-9.]+", "dead_band_s: 1", text)
-    path = tmp_path / "robot.yaml"
-    path.write_text(text)
-    shutil.copy(ROOT / "robots" / "gen4.eds", tmp_path / "gen4.eds")
-    return path
-
-
 def _port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -66,10 +55,10 @@ def _snapshot(port: int) -> dict:
         return json.loads(r.read())
 
 
-def test_pause_and_resume_from_the_page(tmp_path):
+def test_pause_and_resume_from_the_page(tmp_path, fast_chamber_robot):
     sync_playwright = _browser_or_skip()
     (tmp_path / "m.yaml").write_text(MISSION)
-    robot, port, db = _fast_chamber_robot(tmp_path), _port(), tmp_path / "j.db"
+    robot, port, db = fast_chamber_robot, _port(), tmp_path / "j.db"
     env = os.environ | {"PYTHONPATH": str(ROOT)}
     run = subprocess.Popen([sys.executable, "-m", "missionbot.cli", "run", str(tmp_path / "m.yaml"), "--robot",
                             str(robot), "--realtime", "--no-record", "--db", str(db), "--console",

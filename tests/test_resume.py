@@ -23,11 +23,11 @@ def _measurements(db):
             return []
 
 
-def test_kill_9_mid_measurement_then_resume(tmp_path):
+def test_kill_9_mid_measurement_then_resume(tmp_path, fast_chamber_robot):
     db = tmp_path / "robot.db"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/short.yaml"), "--realtime",
-           "--db", str(db)]
+    cmd = [sys.executable, "-m", "missionbot.cli", "run", str(ROOT / "missions/short.yaml"), "--robot",
+           str(fast_chamber_robot), "--realtime", "--db", str(db)]  # cmd[:-3]: the same run, lockstep
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60

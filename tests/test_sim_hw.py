@@ -36,14 +36,15 @@ class SimHw:
         return subprocess.run([sys.executable, "-m", "missionbot.cli", *argv], capture_output=True, text=True,
                               timeout=timeout, env=ENV, cwd=ROOT)
 
-    def run_args(self, tmp_path, name="s", mission=None):
+    def run_args(self, tmp_path, name="s", mission=None, robot=None):
         """The README's line (`missionbot run MISSION --can … --gps … --imu … --gas …`), then where to write."""
         if mission is None:
             mission = tmp_path / "hw.yaml"
             mission.write_text(MISSION)
         d = self.devices
         return ["run", str(mission), "--can", d["can"], "--gps", d["gps"], "--imu", d["imu"], "--gas", d["gas"],
-                "--db", str(tmp_path / "j.db"), "--no-record", "--summary", str(tmp_path / f"{name}.json")]
+                "--db", str(tmp_path / "j.db"), "--no-record", "--summary", str(tmp_path / f"{name}.json")] + \
+            (["--robot", str(robot)] if robot else [])
 
     def stop(self):
         self.proc.terminate()
@@ -68,10 +69,10 @@ def _summary(tmp_path, name):
     return json.loads((tmp_path / f"{name}.json").read_text())
 
 
-def test_two_runs_back_to_back_start_clean(sim_hw, tmp_path):
-    hw = sim_hw()
+def test_two_runs_back_to_back_start_clean(sim_hw, tmp_path, fast_chamber_robot):
+    hw = sim_hw("--robot", str(fast_chamber_robot))  # the drive's story, not the chamber's travel
     for name in ("first", "second"):
-        run = hw.command(*hw.run_args(tmp_path, name), timeout=120)
+        run = hw.command(*hw.run_args(tmp_path, name, robot=fast_chamber_robot), timeout=120)
         assert run.returncode == 0, run.stderr + run.stdout
         data = _summary(tmp_path, name)
         assert data["outcome"] == "completed" and data["faults"] == [] and data["drive_notes"] == []

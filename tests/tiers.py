@@ -1,10 +1,10 @@
-"""The cores' lock between pytest-xdist workers: a test marked `wallclock` or `cluster` runs alone."""
+"""The cores' lock between pytest-xdist workers: a test marked `wallclock` runs alone."""
 import contextlib
 import fcntl
 import os
 import tempfile
 
-ALONE = ("wallclock", "cluster")
+ALONE = ("wallclock",)
 
 
 @contextlib.contextmanager

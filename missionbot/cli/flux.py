@@ -14,9 +14,13 @@ import time
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from missionbot.flux import Series, SeriesError, check_series, f_detect, flux_of, linear_fit
-from missionbot.flux.chamber import ChamberSetup, chamber_series, ppb_sigma_to_concentration
+if TYPE_CHECKING:
+    from missionbot.flux import Series
+
+# the numerics (scipy, statsmodels) are imported where a command uses them, not by every
+# `missionbot …` start: the CLI's other commands (`can …`, `sim-hw`) start a second sooner
 
 ID_NAMES = ("id", "serie", "series", "plot")
 
@@ -86,6 +90,8 @@ def _column(path: Path, header: list[str], *names: str) -> str:
 
 
 def _number(row: dict, key: str, line: int) -> float:
+    from missionbot.flux import SeriesError
+
     value = row.get(key, "")
     try:
         return float(value.replace(",", ".") if value.count(",") == 1 and "." not in value else value)
@@ -94,6 +100,8 @@ def _number(row: dict, key: str, line: int) -> float:
 
 
 def read_series_csv(path: Path) -> list[Pending]:
+    from missionbot.flux import SeriesError, check_series
+
     header, rows = _rows(path)
     id_key = _column(path, header, *ID_NAMES)
     keys = [_column(path, header, name) for name in ("V", "A", "time", "C")]
@@ -111,6 +119,8 @@ def read_series_csv(path: Path) -> list[Pending]:
 
 
 def _instant(text: str, where: str) -> float:
+    from missionbot.flux import SeriesError
+
     try:
         return float(text)
     except ValueError:
@@ -125,6 +135,9 @@ def _instant(text: str, where: str) -> float:
 
 
 def read_deployments(data_path: Path, deployments: Path, args) -> list[Pending]:
+    from missionbot.flux import SeriesError
+    from missionbot.flux.chamber import ChamberSetup, chamber_series
+
     from missionbot.drivers.licor import LicorParser
 
     try:
@@ -161,6 +174,9 @@ def read_deployments(data_path: Path, deployments: Path, args) -> list[Pending]:
 
 
 def _f_detect(series: Series, args, analyzer: bool, fallback_sigma: float | None) -> float:
+    from missionbot.flux import f_detect
+    from missionbot.flux.chamber import ChamberSetup, ppb_sigma_to_concentration
+
     if args.f_detect is not None:
         return args.f_detect
     if analyzer:
@@ -173,6 +189,8 @@ def _f_detect(series: Series, args, analyzer: bool, fallback_sigma: float | None
 
 
 def run(args) -> int:
+    from missionbot.flux import flux_of, linear_fit
+
     if args.db is not None:
         from missionbot.cli import flux_db as cli_flux_db
         return cli_flux_db.run(args)
