@@ -31,7 +31,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from missionbot.campaign.execute import execute, job_for  # noqa: E402
-from missionbot.campaign.spec import LATCHING, RandomPlots, load_campaign, random_plots_yaml, tasks  # noqa: E402
+from missionbot.campaign.random_mission import RandomPlots, random_plots_yaml  # noqa: E402
+from missionbot.campaign.random_scenario import LATCHING  # noqa: E402
+from missionbot.campaign.spec import load_campaign, tasks  # noqa: E402
 from missionbot.config.robot import load_robot  # noqa: E402
 from missionbot.messages import Pose  # noqa: E402
 from missionbot.config.mission import load_mission  # noqa: E402

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any, Literal, Optional
 
 from missionbot.geodesy import LocalFrame, compass_deg_to_yaw
-from missionbot.geodesy import yaw_to_compass_deg  # noqa: F401  (trials/nav_trial.py still imports it from here)
 from missionbot.config.field_shape import boundary_polygon, covers_point, keep_out_polygon, prepared
 from missionbot.config.yamlsource import ConfigError, LocatedDict, bind, load_yaml
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from missionbot.behaviors.base import Goal, Status
 from missionbot.config.robot import RobotConfig
 from missionbot.messages import DriveCommand, Pose, wrap_angle as wrap
-from missionbot.config.mission import yaw_to_compass_deg
+from missionbot.geodesy import yaw_to_compass_deg
 from missionbot.config.scenario import GpsSpec, ImuSpec, Scenario, StartSpec
 from missionbot.wiring.session import open_session
 
