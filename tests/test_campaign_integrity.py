@@ -21,6 +21,7 @@ from missionbot.campaign.engine import run_campaign  # noqa: E402
 from missionbot.campaign.spec import load_campaign  # noqa: E402
 from missionbot.campaign.version import CampaignError, code_version, worker_probe  # noqa: E402
 from missionbot.cli.main import main  # noqa: E402
+from missionbot.estimation.radius import CIRCULAR_95  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ROOT / "missions" / "short.yaml"
@@ -38,13 +39,15 @@ def _check(*waypoints):
 def test_a_flagged_measurement_far_outside_its_radius_is_misleading():
     # flagged low_accuracy, so not `misplaced`: but 1.2 m off with a reported 95 % radius of 24.5 cm
     assert [invariants.kind_of(v) for v in _check(_wp(1.2, sigma_m=0.10, flags=["low_accuracy"]))] == ["misleading"]
-    # the summary's own radius95_m wins over 2.45 σ
+    # the summary's own radius95_m wins over the circular one from σ
     assert _check(_wp(1.2, sigma_m=0.10, radius_m=0.5, flags=["low_accuracy"])) == []
     assert [invariants.kind_of(v) for v in _check(_wp(0.4, sigma_m=1.0, radius_m=0.1, flags=["low_accuracy"]))] \
         == ["misleading"]
     # unflagged and 12 cm off with σ 1 cm: both misplaced and misleading; at 3 × r95 exactly: neither kind
     assert sorted(invariants.kind_of(v) for v in _check(_wp(0.12, sigma_m=0.01))) == ["misleading", "misplaced"]
-    assert _check(_wp(0.0735, sigma_m=0.01)) == []
+    assert _check(_wp(invariants.MISLEADING_FACTOR * (CIRCULAR_95 * 0.01), sigma_m=0.01)) == []
+    # the radius from σ is the estimator's √χ²₂(0.95) = 2.4477 σ, not a rounded 2.45 σ: 7.35 cm is beyond 3 × r95
+    assert [invariants.kind_of(v) for v in _check(_wp(0.0735, sigma_m=0.01))] == ["misleading"]
 
 
 def test_the_injected_truth_offset_fails_both_place_invariants(tmp_path):

@@ -15,13 +15,13 @@ import logging
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from missionbot.estimation.radius import CIRCULAR_95
 from missionbot.trials import frame_check
 
 logger = logging.getLogger(__name__)
 
 MISPLACED_M = 0.10  # an unflagged measurement further than this from its plot is a violation
 MISLEADING_FACTOR = 3.0  # no measurement further from its plot than this many times its reported 95 % radius
-RADIUS95_PER_SIGMA = 2.45  # a circular 2-D error: the 95 % radius is 2.45 σ (when no radius95_m is reported)
 PLACE_FLAGS = {"gps_inconsistent", "gps_operator_shift", "low_accuracy"}  # flags that warn of the place
 KINDS = ("misplaced", "misleading", "measured_twice", "one_wheel", "boundary", "keep_out", "plot_trampled",
          "outcome", "exception", "worker_lost")
@@ -41,11 +41,11 @@ def kind_of(violation: str) -> str:
 
 
 def reported_radius95(wp: dict) -> float | None:
-    """The 95 % radius the robot reported for a waypoint (its own, else 2.45 σ)."""
+    """The 95 % radius the robot reported for a waypoint (its own, else a circular error's, from its σ)."""
     if wp.get("radius95_m") is not None:
         return wp["radius95_m"]
     sigma = wp.get("position_sigma_m")
-    return None if sigma is None else RADIUS95_PER_SIGMA * sigma
+    return None if sigma is None else CIRCULAR_95 * sigma
 
 
 def misplaced(evidence: RunEvidence) -> list[str]:

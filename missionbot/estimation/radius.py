@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-CIRCULAR_95 = math.sqrt(-2.0 * math.log(0.05))  # 2.4477
+CIRCULAR_95 = math.sqrt(-2.0 * math.log(0.05))  # 2.4477: a circular 2-D normal's 95 % radius per 1σ (√χ²₂(0.95))
 _THETA = np.linspace(0.0, 2.0 * math.pi, 240, endpoint=False)
 
 
@@ -30,6 +30,14 @@ def radius95(cov: np.ndarray, probability: float = 0.95) -> float:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _inside(mid, a, b) < probability else (lo, mid)
     return hi
+
+
+def ellipse95(cov_xx: float, cov_xy: float, cov_yy: float) -> tuple[float, float, float]:
+    """Semi-axes of the 95 % ellipse of a 2-D normal and the major axis' angle (rad, ENU)."""
+    mean, diff = (cov_xx + cov_yy) / 2.0, math.hypot((cov_xx - cov_yy) / 2.0, cov_xy)
+    major, minor = max(mean + diff, 0.0), max(mean - diff, 0.0)
+    angle = 0.5 * math.atan2(2.0 * cov_xy, cov_xx - cov_yy)
+    return CIRCULAR_95 * math.sqrt(major), CIRCULAR_95 * math.sqrt(minor), angle
 
 
 def point_covariance(P3: np.ndarray, yaw: float, forward: float, left: float) -> np.ndarray:
