@@ -157,8 +157,9 @@ def realtime_case(case: str, seconds: float) -> dict:
         browser.start()
         time.sleep(4.0)  # the page is open before the loop is timed
 
-    def observer(now, session, executive):
-        stamps.append(time.monotonic())
+    def observer(snapshot, truth):
+        if snapshot.outcome is None:  # the ticks, not the run's last snapshot
+            stamps.append(time.monotonic())
 
     changes: list[tuple[float, str]] = []
     if bus is not None:

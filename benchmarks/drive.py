@@ -69,9 +69,10 @@ def garbage_frames_lost() -> dict:
 
     counts = []
 
-    def observer(now, session, executive):
-        counts.append((sum(c.frames_sent for c in session.sim.controllers.values()),
-                       session.link.counters.frames_rx, session.sim.hub.garbage_sent))
+    def observer(snapshot, truth):
+        if snapshot.outcome is None:  # the ticks, not the run's last snapshot after the stand-down
+            counts.append((sum(c.frames_sent for c in truth.controllers), snapshot.can.frames_rx,
+                           truth.bus_garbage_frames))
 
     with tempfile.TemporaryDirectory() as tmp:
         summary = run_mission(load_mission(ROOT / "missions/demo.yaml"), load_robot(),

@@ -1,27 +1,46 @@
-"""The one typed snapshot the tick publishes (DESIGN principle 6).
+"""The one typed snapshot the tick publishes (DESIGN principle 6), and the simulation's truth view.
 
-A frozen dataclass tree — pose and σ, phase, drive and node states, holds, the closure's series
-and its running fit, the plots so far — built once per control tick by ``SnapshotBuilder`` (the
-only code here that looks into the session, the executive and the runner) and handed over to
-readers through ``SnapshotBus``: one reference swapped atomically, so the terminal status, the web
-console and any other observer read a consistent picture from their own threads, and none of them
-reaches into the session, the drive or its nodes."""
+``Snapshot`` is a frozen dataclass tree — pose and σ, phase, drive and node states, the command
+sent, holds, the closure's series and its running fit, the plots so far, the machines' log — built
+once per control tick by ``wiring.snapshot_builder`` (the only code that looks into the session,
+the executive and the runner) and handed to readers through ``SnapshotBus``: one reference swapped
+atomically, so the terminal status, the web console, the recorder and any other observer read a
+consistent picture from their own threads, and none of them reaches into the session, the drive
+or its nodes.
+
+``Truth`` is what only a simulation knows (principle 8): the simulator's true pose and chamber,
+its controllers' own states and the frames they received. It is built by ``wiring.truth`` from the
+simulated robot, beside the snapshot, never inside it, and is ``None`` on hardware.
+
+Fields marked ``_in_process`` are for observers in the run's own process (the recorder, campaign
+taps, tests): they are left out of ``as_json`` and of a pickle (the live file, ``/api/snapshot``
+and the web console's pipe keep the console's size) and so out of equality, which a snapshot's
+JSON round trip keeps."""
 from __future__ import annotations
 
+import dataclasses
 import logging
-import math
 import threading
 import time
-from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 logger = logging.getLogger(__name__)
 
-RADIUS95_PER_SIGMA = 2.4477  # √χ²₂(0.95): a circular 2-D normal's 95 % radius per 1σ
-FIT_EVERY_S = 1.0  # the running fit of the closure's series
-PATH_EVERY_S = 0.5  # the driven path's spacing
-PATH_POINTS = 4000  # the driven path kept (33 min at 2 Hz); older points are dropped
-SERIES_POINTS = 2000  # the closure's series kept for readers
+
+def _in_process(default=None):
+    return field(default=default, compare=False, metadata={"in_process": True})
+
+
+class _Ships:
+    """Pickled as it is written to JSON: its in-process fields stay behind (as their defaults)."""
+
+    def __getstate__(self) -> dict:
+        return {f.name: f.default if f.metadata.get("in_process") else getattr(self, f.name)
+                for f in dataclasses.fields(self)}
+
+    def __setstate__(self, state: dict) -> None:
+        for name, value in state.items():
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -45,18 +64,40 @@ class Localisation:
 
 @dataclass(frozen=True)
 class NodeView:
+    """One drive node as the master sees it (its NMT and CiA 402 machines, its feedback)."""
+
     name: str
     nmt: str
     cia402: str
-    rpm: float | None
+    rpm: float | None  # the motor speed the controller reports
     battery_voltage: float | None
+    sent_rpm: int | None = None  # the target velocity last sent to it (None: nothing sent yet)
+    iq: float | None = None  # A; this and the rest: its electrical feedback (TPDO2), None before the first
+    id: float | None = None
+    battery_current: float | None = None  # A, negative while regenerating
+    capacitor_voltage: float | None = None
+    heatsink_temperature: float | None = None  # °C
 
 
 @dataclass(frozen=True)
-class DriveView:
+class CommandView:
+    """What the executive gave the drive this tick, after the drive's own check (a non-finite
+    command is zero and disabled); the drive still sends zero unless every node can move."""
+
+    v: float  # m/s
+    omega: float  # rad/s
+    enable: bool
+
+
+@dataclass(frozen=True)
+class DriveView(_Ships):
     mode: str  # Idle, Manual, Auto, Fault, EStop
     healthy: bool
     nodes: tuple[NodeView, ...]
+    command: CommandView | None = _in_process()
+
+    def node(self, name: str) -> NodeView:
+        return next(n for n in self.nodes if n.name == name)
 
     @property
     def battery_voltage(self) -> float | None:
@@ -96,7 +137,7 @@ class RunningFit:
 
 
 @dataclass(frozen=True)
-class Closure:
+class Closure(_Ships):
     waypoint_id: str
     closure_t_s: float
     elapsed_s: float
@@ -106,6 +147,8 @@ class Closure:
     t_s: tuple[float, ...]  # since closure
     ppb: tuple[float, ...]
     fit: RunningFit | None
+    measured_s: float = _in_process(0.0)  # the measurement's time so far (what its stopping rule counts)
+    samples: int = _in_process(0)  # analyzer records in the closure's series so far (journaled in this order)
 
 
 @dataclass(frozen=True)
@@ -121,7 +164,64 @@ class PlotView:
 
 
 @dataclass(frozen=True)
-class Snapshot:
+class PadView:
+    """The pad as the executive reads it: connected, the two drive axes (−1…1), the deadman."""
+
+    connected: bool
+    linear: float
+    angular: float
+    enable_held: bool
+
+
+@dataclass(frozen=True)
+class GasView:
+    """The analyzer's newest record: ``count`` grows by one with every new newest record."""
+
+    count: int
+    t_s: float
+    value: float  # the configured gas (ppb for N2O), NaN where the record lacks it
+    ok: bool
+
+
+@dataclass(frozen=True)
+class CanView:
+    """The master's CAN link counters."""
+
+    frames_tx: int
+    frames_rx: int
+    errors: int
+    recoveries: int
+    malformed: int
+
+
+@dataclass(frozen=True)
+class TransitionView:
+    t_s: float
+    machine: str  # mode | mission
+    source: str
+    dest: str
+    cause: str
+
+
+@dataclass(frozen=True)
+class EventView:
+    t_s: float
+    source: str  # estimator | executive
+    kind: str
+    text: str
+
+
+@dataclass(frozen=True)
+class FixView:
+    t_s: float
+    x: float
+    y: float
+    sigma_m: float
+    accepted: bool
+
+
+@dataclass(frozen=True)
+class Snapshot(_Ships):
     seq: int
     t_s: float  # the run's clock
     wall_utc: float  # time.time() when it was built
@@ -149,9 +249,90 @@ class Snapshot:
     true_chamber: str | None = None  # simulation only: up | down | moving, as the simulated chamber is
     finished: bool = False
     outcome: str | None = None  # set on the last snapshot of a run
+    task_index: int = _in_process(0)  # of the waypoint's tasks
+    left_from: str | None = _in_process()  # the plot the robot leaves from (the wheels may near it)
+    pad: PadView | None = _in_process()
+    gas: GasView | None = _in_process()
+    can: CanView | None = _in_process()
+    transitions: tuple[TransitionView, ...] = _in_process(())  # the mode and mission machines', all of them
+    events: tuple[EventView, ...] = _in_process(())  # the estimator's and the executive's, as they came
+    gps_fixes: tuple[FixView, ...] = _in_process(())  # the latest (GPS_FIXES_KEPT), accepted or not
+    gps_fix_count: int = _in_process(0)  # fixes ever logged: the newest n of gps_fixes are new since n ago
 
     def as_json(self) -> dict:
-        return asdict(self)
+        return _plain(self)
+
+
+GPS_FIXES_KEPT = 20  # a snapshot's latest fixes: more than arrive in any tick
+
+
+def _plain(value):
+    """``dataclasses.asdict`` without the in-process fields."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not f.metadata.get("in_process")}
+    if isinstance(value, (tuple, list)):
+        return type(value)(_plain(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+# -- the simulation's truth (principle 8: the program never reads it; harnesses and tests do) --------
+@dataclass(frozen=True)
+class TruePose:
+    x: float  # m east
+    y: float  # m north
+    yaw: float  # rad, 0 = east, counter-clockwise
+
+
+@dataclass(frozen=True)
+class ControllerTruth:
+    """One simulated controller as it truly is, not as the master believes it to be."""
+
+    name: str  # left | right
+    nmt_state: int  # its NMT state code (0x05 operational, 0x7F pre-operational, 0x04 stopped)
+    cia402: str  # its CiA 402 state (OperationEnabled, SwitchOnDisabled, …)
+    consumer_ms: int  # its heartbeat consumer time: 0 when it no longer watches the master
+    frames_sent: int
+    faults: tuple[tuple[float, int], ...]  # (t, Sevcon fault id) of every fault it raised
+
+
+@dataclass(frozen=True)
+class RpdoReceived:
+    """An RPDO a simulated controller received, with the target velocity it carried (if mapped)."""
+
+    controller: str
+    t: float
+    cob_id: int
+    target_rpm: int | None
+    operational: bool  # the controller was in NMT Operational (else it ignored the frame)
+
+
+@dataclass(frozen=True)
+class StateChanged:
+    """A simulated controller's true CiA 402 state change; ``old`` None: its state when the log began."""
+
+    controller: str
+    t: float
+    old: str | None
+    new: str
+
+
+@dataclass(frozen=True)
+class Truth:
+    t_s: float
+    pose: TruePose  # where the simulated robot truly is (the axle centre)
+    speed_mps: float
+    yaw_rate: float  # rad/s
+    chamber: str  # up | down | moving, as the simulated chamber is
+    controllers: tuple[ControllerTruth, ...]
+    received: tuple[RpdoReceived | StateChanged, ...]  # in the order they happened, since this observer's last view
+    bus_garbage_frames: int  # random frames the simulated bus injected (a scenario's can_garbage)
+    pad_rumbles: tuple[tuple[float, float, float], ...]  # (t, strength, duration_s) the simulated pad played
+
+    def controller(self, name: str) -> ControllerTruth:
+        return next(c for c in self.controllers if c.name == name)
 
 
 class SnapshotBus:
@@ -191,34 +372,3 @@ class SnapshotBus:
                 return snap
             time.sleep(0.01)
         return self._latest
-
-
-def radius95(sigma: float) -> float:
-    return RADIUS95_PER_SIGMA * sigma
-
-
-def ellipse95(cov_xx: float, cov_xy: float, cov_yy: float) -> tuple[float, float, float]:
-    """Semi-axes of the 95 % ellipse of a 2-D normal and the major axis' angle."""
-    mean, diff = (cov_xx + cov_yy) / 2.0, math.hypot((cov_xx - cov_yy) / 2.0, cov_xy)
-    major, minor = max(mean + diff, 0.0), max(mean - diff, 0.0)
-    angle = 0.5 * math.atan2(2.0 * cov_xy, cov_xx - cov_yy)
-    return RADIUS95_PER_SIGMA * math.sqrt(major), RADIUS95_PER_SIGMA * math.sqrt(minor), angle
-
-
-def compass_deg(yaw: float) -> float:
-    return (90.0 - math.degrees(yaw)) % 360.0
-
-
-def _finite(value) -> float | None:
-    return float(value) if value is not None and math.isfinite(value) else None
-
-
-@dataclass
-class _Series:
-    closure_t: float | None = None
-    t: deque = field(default_factory=lambda: deque(maxlen=SERIES_POINTS))
-    ppb: deque = field(default_factory=lambda: deque(maxlen=SERIES_POINTS))
-    seen: int = 0
-    fit: RunningFit | None = None
-    fit_at: float = -math.inf
-    frozen: tuple = ((), ())

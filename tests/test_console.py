@@ -29,7 +29,8 @@ from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
 from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.config.scenario import load_scenario
-from missionbot.snapshot import SnapshotBus, ellipse95
+from missionbot.estimation.radius import ellipse95
+from missionbot.snapshot import SnapshotBus
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = os.environ | {"PYTHONPATH": str(ROOT)}
@@ -50,7 +51,7 @@ def _lockstep(tmp_path, inputs=None, actions=None):
     bus.subscribe(seen.append)
     fed = list(actions or [])
 
-    def observer(now, session, executive):  # plays the console's presses when their moment has come
+    def observer(snapshot, truth):  # plays the console's presses when their moment has come
         if fed and seen and fed[0][0](seen):
             inputs.put(("test", fed[0][1], fed[0][2]))
             fed.pop(0)
@@ -269,26 +270,63 @@ def test_journal_alone_gives_the_plots_and_their_fluxes(tmp_path):
     assert snap.plots[0].flux == pytest.approx(summary["waypoints"][0]["flux"]["value"], rel=1e-6)
 
 
-def test_the_running_flux_shown_is_the_one_an_adaptive_closure_stops_on(tmp_path):
-    """The operator reads the same flux ± SE as the closure's own stopping rule (instrument time,
-    tubing lag and dead band, the AR(1)-widened SE), not a second fit of its own."""
-    from missionbot.behaviors.measure import running_flux
-
+def test_an_observer_reads_the_console_s_snapshot_and_the_truth_beside_it(tmp_path):
+    """One way in: a run observer is handed the very snapshot the console's bus holds (same seq,
+    every tick, the last one with its outcome), and the simulator's truth beside it, which is not
+    the estimate."""
     (tmp_path / "m.yaml").write_text(MISSION)
-    # the independent soil: its analyzer noise is AR(1), so the stopping rule's SE is widened
-    (tmp_path / "s.yaml").write_text("gas: {soil: diffusion, fluxes: {plot-a: 150}}\n")
-    bus, seen, compared = SnapshotBus(), [], []
+    (tmp_path / "s.yaml").write_text(SCENARIO)
+    bus, seen = SnapshotBus(), []
     bus.subscribe(seen.append)
+    observed = []
 
-    def observer(now, session, executive):
-        fit = seen[-1].closure.fit if seen and seen[-1].closure is not None else None
-        runner = executive.runner
-        if fit is not None and (not compared or compared[-1][0] != (fit.flux, fit.flux_se)):
-            compared.append(((fit.flux, fit.flux_se), running_flux(runner.samples, runner.closure_t, session.robot.chamber)))
+    def observer(snapshot, truth):
+        observed.append((snapshot, truth, bus.latest))
 
     opts = RunOptions(seed=3, record=False, db=str(tmp_path / "j.db"), scenario=load_scenario(tmp_path / "s.yaml"),
                       snapshots=bus, observer=observer, max_sim_s=200)
     assert run_mission(load_mission(tmp_path / "m.yaml"), load_robot("field"), opts)["outcome"] == "completed"
-    same = [(shown, rule) for shown, rule in compared if rule is not None]
+    assert [s.seq for s, _, _ in observed] == [s.seq for s in seen] == list(range(1, len(seen) + 1))
+    assert all(s is latest for s, _, latest in observed)  # the console's, not a copy
+    assert observed[-1][0].outcome == "completed" and all(s.outcome is None for s, _, _ in observed[:-1])
+    posed = [(s, truth) for s, truth, _ in observed if s.pose is not None]
+    assert len(posed) > 100 and all(truth.t_s == s.t_s for s, truth in posed)
+    assert all(s.true_pose == (truth.pose.x, truth.pose.y, truth.pose.yaw) for s, truth in posed)
+    errors = [math.hypot(s.pose.x - truth.pose.x, s.pose.y - truth.pose.y) for s, truth in posed]
+    assert all(e > 0.0 for e in errors) and max(errors) < 0.5  # the truth is the simulator's, the estimate near it
+    assert {truth.chamber for _, truth in posed} >= {"up", "down"}
+    assert {c.name for c in observed[-1][1].controllers} == {"left", "right"}
+
+
+def test_the_running_flux_shown_is_the_one_an_adaptive_closure_stops_on(tmp_path):
+    """The operator reads the same flux ± SE as the closure's own stopping rule (instrument time,
+    tubing lag and dead band, the AR(1)-widened SE), not a second fit of its own."""
+    from missionbot.behaviors.measure import Sample, running_flux
+
+    (tmp_path / "m.yaml").write_text(MISSION)
+    # the independent soil: its analyzer noise is AR(1), so the stopping rule's SE is widened
+    (tmp_path / "s.yaml").write_text("gas: {soil: diffusion, fluxes: {plot-a: 150}}\n")
+    displayed = []  # (flux, se) the operator saw, with the closure and how many of its records were in then
+
+    def observer(snapshot, truth):
+        closure = snapshot.closure
+        fit = closure.fit if closure is not None else None
+        if fit is not None and (not displayed or displayed[-1][0] != (fit.flux, fit.flux_se)):
+            displayed.append(((fit.flux, fit.flux_se), closure.closure_t_s, closure.samples))
+
+    opts = RunOptions(seed=3, record=False, db=str(tmp_path / "j.db"), scenario=load_scenario(tmp_path / "s.yaml"),
+                      observer=observer, max_sim_s=200)
+    robot = load_robot("field")
+    assert run_mission(load_mission(tmp_path / "m.yaml"), robot, opts)["outcome"] == "completed"
+    # the rule applied to the series as the journal recorded it, as far as it had come at each moment
+    journal = Journal(tmp_path / "j.db")
+    (measurement,), rows = journal.measurements(), journal.db.execute(
+        "SELECT t, instrument_time, diag, value, ok, h2o FROM samples ORDER BY rowid").fetchall()
+    journal.close()
+    assert measurement["status"] == "completed" and len(rows) >= max(n for _, _, n in displayed)
+    recorded = [Sample(t, instrument_t, diag, math.nan if value is None else value, bool(ok),
+                       math.nan if h2o is None else h2o) for t, instrument_t, diag, value, ok, h2o in rows]
+    same = [(flux, rule) for flux, closure_t, n in displayed
+            if (rule := running_flux(recorded[:n], closure_t, robot.chamber)) is not None]
     assert len(same) >= 5
     assert all(shown == pytest.approx(rule) for shown, rule in same)

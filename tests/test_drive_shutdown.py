@@ -44,16 +44,16 @@ def test_a_second_ctrl_c_during_the_disarm_changes_nothing(tmp_path, monkeypatch
         os.kill(os.getpid(), signal.SIGINT)  # the operator presses Ctrl-C again
         plain(self)
 
-    def observer(now, session, executive):
-        seen["sim"] = session.sim
-        if now >= 2.0 and "sent" not in seen:
+    def observer(snapshot, truth):
+        seen["truth"] = truth  # the last: the truth after the stand-down
+        if snapshot.t_s >= 2.0 and "sent" not in seen:
             seen["sent"] = True
             os.kill(os.getpid(), signal.SIGINT)
 
     monkeypatch.setattr(CanopenDrive, "shutdown", interrupted_shutdown)
     summary = _run(tmp_path, observer)
     assert summary["outcome"] == "interrupted"
-    for controller in seen["sim"].controllers.values():  # disarmed, disabled, pre-operational
+    for controller in seen["truth"].controllers:  # disarmed, disabled, pre-operational
         assert controller.consumer_ms == 0 and controller.nmt_state == 0x7F
     with sqlite3.connect(tmp_path / "j.db") as db:
         assert db.execute("SELECT outcome, ended_utc IS NOT NULL FROM runs").fetchall() == [("interrupted", 1)]

@@ -6,6 +6,7 @@ import pytest
 from missionbot.config.robot import load_robot
 from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
+from missionbot.wiring.controls import RunControls
 from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.sim.pad import PadStep
 
@@ -100,15 +101,17 @@ def test_a_pause_then_a_restart_continues_at_the_first_unfinished_task(tmp_path)
     # B (pause) while p2's chamber is being raised, after its measurement; then the program stops
     seen = []
     pad = [PadStep(at_s=0.0, press="x")]  # a button nobody uses: the pad is alive
+    controls = RunControls()
 
-    def observer(now, session, executive):
-        seen.append(executive.runner.state)
-        if executive.runner.state == "RaiseChamber" and executive.runner.index == 1 and "paused" not in seen:
+    def observer(snapshot, truth):
+        seen.append(snapshot.phase)
+        if snapshot.phase == "RaiseChamber" and snapshot.waypoint_index == 1 and "paused" not in seen:
             seen.append("paused")
-            executive.runner.pause(now, "manual override")
-            session.runtime.stop()
+            controls.press("b")  # taken at the next tick
+        elif snapshot.phase == "Paused" and "paused" in seen:
+            controls.stop()
 
-    first = _run(tmp_path, observer=observer, pad_script=pad)
+    first = _run(tmp_path, observer=observer, pad_script=pad, controls=controls)
     assert first["outcome"] == "aborted" and "paused" in seen
     journal = Journal(tmp_path / "j.db")
     progress = journal.load_progress("journal")

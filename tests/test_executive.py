@@ -87,11 +87,11 @@ def test_override_mid_navigation_then_resume(tmp_path):
 def test_override_mid_measurement_raises_the_chamber_first_and_redoes(tmp_path):
     seen = {"moved_with_chamber_down": False, "manual_moved": False}
 
-    def observer(now, session, executive):
-        moving = abs(session.sim.world.v) > 0.02 or abs(session.sim.world.omega) > 0.02
-        if moving and not session.sim.chamber.is_up:
+    def observer(snapshot, truth):
+        moving = abs(truth.speed_mps) > 0.02 or abs(truth.yaw_rate) > 0.02
+        if moving and truth.chamber != "up":
             seen["moved_with_chamber_down"] = True
-        if moving and executive.mode.state == "Manual":
+        if moving and snapshot.drive.mode == "Manual":
             seen["manual_moved"] = True
 
     pad = [PadStep(at_s=20.0, press="b"), PadStep(at_s=20.5, hold=["lb"], left_y=0.5, duration_s=8.0),
@@ -110,9 +110,9 @@ def test_heartbeat_loss_mid_leg_stops_latches_and_resumes_on_acknowledge(tmp_pat
     scenario = Scenario(faults=[FaultSpec(at_s=3.0, kind="heartbeat_loss", node=Side.LEFT, duration_s=1.0)])
     stops = []
 
-    def observer(now, session, executive):
-        if 3.0 <= now <= 6.0 and executive.mode.state == "Fault":
-            stops.append(session.drive.last_sent[Side.RIGHT][1])
+    def observer(snapshot, truth):
+        if 3.0 <= snapshot.t_s <= 6.0 and snapshot.drive.mode == "Fault":
+            stops.append(snapshot.drive.node(Side.RIGHT.value).sent_rpm)
 
     pad = [PadStep(at_s=5.0, press="a"), PadStep(at_s=6.0, press="start"), PadStep(at_s=6.5, press="a")]
     summary = run(tmp_path, scenario=scenario, pad=pad, observer=observer)
@@ -141,8 +141,8 @@ def test_gps_hold_and_automatic_resume(tmp_path):
 def test_pad_lost_in_manual_stops_within_100_ms(tmp_path):
     commands = []
 
-    def observer(now, session, executive):
-        commands.append((now, session.drive.command.v, session.drive.enable))
+    def observer(snapshot, truth):
+        commands.append((snapshot.t_s, snapshot.drive.command.v, snapshot.drive.command.enable))
 
     pad = [PadStep(at_s=2.0, press="b"), PadStep(at_s=2.5, hold=["lb"], left_y=0.8, duration_s=5.0),
            PadStep(at_s=4.0, disconnect=True)]
@@ -222,8 +222,8 @@ def test_after_leaving_the_boundary_an_acknowledge_lets_the_operator_drive_back(
                        "  - {id: p2, x: 3.0, y: 4.0, heading_deg: 0}\n")
     modes = []
 
-    def observer(now, session, executive):
-        modes.append((now, executive.mode.state))
+    def observer(snapshot, truth):
+        modes.append((snapshot.t_s, snapshot.drive.mode))
 
     out = [PadStep(at_s=0.0, press="x"), PadStep(at_s=0.5, press="b"),
            PadStep(at_s=1.0, hold=["lb"], left_y=1.0, duration_s=14.0)]

@@ -78,15 +78,15 @@ def test_heartbeat_loss(tmp_path):
 
 
 def test_master_dies(tmp_path):
-    sims = {}
+    seen = {}
 
-    def observer(now, session, executive):
-        sims.setdefault("sim", session.sim)
+    def observer(snapshot, truth):
+        seen["truth"] = truth
 
     summary = run_scenario(tmp_path, "master-dies", observer)
     nothing_lost(summary)
     for side in Side:
-        faults = [(t, f) for t, f in sims["sim"].controller(side).fault_log if t >= 3.0]
+        faults = [(t, f) for t, f in seen["truth"].controller(side.value).faults if t >= 3.0]
         t, fault_id = faults[0]
         # neutral by themselves within 500 ms of the master's last word (heartbeat consumer 300 ms)
         assert fault_id in (g4.FAULT_MASTER_HEARTBEAT, g4.FAULT_RPDO_TIMEOUT) and t - 3.0 <= 0.5
@@ -116,8 +116,8 @@ def test_can_rx_error(tmp_path):
 
 def test_bus_off(tmp_path):  # the bus stays off for its second, across reopens
     received = []
-    summary = run_scenario(tmp_path, "bus-off", observer=lambda now, s, e: received.append(
-        (now, s.link.counters.frames_rx, s.link.counters.errors)))
+    summary = run_scenario(tmp_path, "bus-off", observer=lambda s, truth: received.append(
+        (s.t_s, s.can.frames_rx, s.can.errors)))
     nothing_lost(summary)
     during = [(n, e) for t, n, e in received if 5.05 <= t <= 5.95]
     assert during[0][0] == during[-1][0]  # not one frame while the bus was off, reopened or not
@@ -162,8 +162,9 @@ def test_imu_stop(tmp_path):
 def test_pad_lost_manual(tmp_path):
     log = []
 
-    def observer(now, session, executive):
-        log.append((now, session.drive.command.v, session.drive.enable, executive.mode.state))
+    def observer(snapshot, truth):
+        command = snapshot.drive.command
+        log.append((snapshot.t_s, command.v, command.enable, snapshot.drive.mode))
 
     summary = run_scenario(tmp_path, "pad-lost-manual", observer)
     nothing_lost(summary)
@@ -186,18 +187,18 @@ def test_drive_disable(tmp_path):
     """All wheels or none: one controller leaving Operation Enabled without an EMCY."""
     ticks = []
 
-    def observer(now, session, executive):
-        nodes = session.drive.nodes
-        ticks.append((now, {side: nodes[side].power.state for side in Side},
-                      {side: session.drive.last_sent.get(side) for side in Side}, session.sim.true_pose.yaw))
+    def observer(snapshot, truth):
+        nodes = {side: snapshot.drive.node(side.value) for side in Side}
+        ticks.append((snapshot.t_s, {side: n.cia402 for side, n in nodes.items()},
+                      {side: n.sent_rpm for side, n in nodes.items()}, truth.pose.yaw))
 
     summary = run_scenario(tmp_path, "drive-disable", observer)
     nothing_lost(summary)
     seen = next(i for i, (t, states, _, _) in enumerate(ticks) if t >= 3.0 and states[Side.LEFT] != "OperationEnabled")
     assert ticks[seen][0] - 3.0 < 0.1
     for side in Side:  # the tick it is seen: zero to both, the right one too
-        assert ticks[seen][2][side][1] == 0
-    assert all(sent[side][1] == 0 for t, _, sent, _ in ticks[seen:] if t < 6.0 for side in Side)
+        assert ticks[seen][2][side] == 0
+    assert all(sent[side] == 0 for t, _, sent, _ in ticks[seen:] if t < 6.0 for side in Side)
     yaw = [y for t, _, _, y in ticks if 3.0 <= t <= 5.0]
     assert max(yaw) - min(yaw) < math.radians(2.0)  # the robot did not turn on one wheel
     drop = next(f for f in summary["faults"] if f["kind"] == "drive_state")
@@ -205,7 +206,7 @@ def test_drive_disable(tmp_path):
     # re-enabling after the acknowledge: never one wheel with speed while the other is not enabled
     for _, states, sent, _ in ticks:
         for side, other in ((Side.LEFT, Side.RIGHT), (Side.RIGHT, Side.LEFT)):
-            if sent[side] and sent[side][1] != 0:
+            if sent[side]:  # sent, and not zero
                 assert states[other] == "OperationEnabled"
 
 
@@ -220,9 +221,10 @@ def test_controller_reboot(tmp_path):
 def test_can_garbage(tmp_path):
     counts = []
 
-    def observer(now, session, executive):
-        sent = sum(c.frames_sent for c in session.sim.controllers.values())
-        counts.append((now, sent, session.link.counters.frames_rx, session.sim.hub.garbage_sent))
+    def observer(snapshot, truth):
+        if snapshot.outcome is None:  # the ticks (not the run's last snapshot, after the stand-down)
+            sent = sum(c.frames_sent for c in truth.controllers)
+            counts.append((snapshot.t_s, sent, snapshot.can.frames_rx, truth.bus_garbage_frames))
 
     summary = run_scenario(tmp_path, "can-garbage", observer)
     nothing_lost(summary)

@@ -21,8 +21,8 @@ def _run(tmp_path, faults, pad=None, **localisation):
     robot = dataclasses.replace(load_robot(), localisation=LocalisationConfig(**localisation))
     seen = {}
 
-    def observe(now, session, executive):
-        seen["pad"], seen["executive"] = session.sim.pad, executive
+    def observe(snapshot, truth):
+        seen["truth"] = truth  # the last: after the run
 
     summary = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot,
                           RunOptions(db=str(tmp_path / "j.db"), record=False, max_sim_s=300,
@@ -38,7 +38,7 @@ def test_a_lasting_step_is_accepted_at_the_deadline_and_the_plots_measured_since
     hold = next(h for h in summary["holds"] if h["kind"] == "localisation_inconsistent")
     assert hold["resolution"] == Resolution.GPS_ACCEPTED_AT_DEADLINE.value
     assert hold["end_s"] - hold["start_s"] <= 20.0 + 5.0
-    assert not seen["pad"].rumbles  # nobody needed: no one called
+    assert not seen["truth"].pad_rumbles  # nobody needed: no one called
     plot1 = summary["waypoints"][0]
     assert {"gps_inconsistent", "gps_shift_accepted"} <= set(plot1["flags"])
     journal = Journal(tmp_path / "j.db")
@@ -62,7 +62,7 @@ def test_then_wait_calls_the_operator_whose_pad_rumbles_and_y_ends_it(tmp_path):
     summary, seen = _run(tmp_path, [STEP], pad=[PadStep(at_s=40.0, press="y")], inconsistent_hold_s=10.0,
                          then="wait")
     assert summary["outcome"] == "completed"
-    rumbles = [t for t, _strength, _duration in seen["pad"].rumbles]
+    rumbles = [t for t, _strength, _duration in seen["truth"].pad_rumbles]
     assert rumbles and 15.0 <= rumbles[0] <= 17.0 and all(t < 40.0 for t in rumbles)
     hold = summary["holds"][0]
     assert hold["resolution"] == Resolution.GPS_ACCEPTED_BY_OPERATOR.value and hold["needs_operator"] is False

@@ -6,6 +6,7 @@ import pytest
 from missionbot.config.robot import load_robot
 from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
+from missionbot.wiring.controls import RunControls
 from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
 from missionbot.sim.pad import PadStep
@@ -38,18 +39,22 @@ def _rows(tmp_path):
         journal.close()
 
 
+def _measured_s(snapshot) -> float:
+    return snapshot.closure.measured_s if snapshot.closure is not None else 0.0
+
+
 def _kill_when(condition):
-    def observer(now, session, executive):
-        if condition(executive.runner):
-            raise Killed(executive.runner.state)
+    def observer(snapshot, truth):
+        if condition(snapshot):
+            raise Killed(snapshot.phase)
     return observer
 
 
 def test_a_plot_with_two_measurements_resumes_at_the_second_lowering(tmp_path):
     # killed while p1's second measurement runs
     with pytest.raises(Killed):
-        _run(tmp_path, observer=_kill_when(lambda r: r.index == 0 and r.task_index == 4 and r.state == "Measure"
-                                           and r.behaviour.done_s > 3.0))
+        _run(tmp_path, observer=_kill_when(lambda s: s.waypoint_index == 0 and s.task_index == 4
+                                           and s.phase == "Measure" and _measured_s(s) > 3.0))
     summary = _run(tmp_path, resume=True)
     assert summary["outcome"] == "completed"
     rows, _ = _rows(tmp_path)
@@ -61,7 +66,7 @@ def test_a_plot_with_two_measurements_resumes_at_the_second_lowering(tmp_path):
 
 def test_a_crashed_measurement_is_closed_with_an_end_time(tmp_path):
     with pytest.raises(Killed):
-        _run(tmp_path, observer=_kill_when(lambda r: r.state == "Measure" and r.behaviour.done_s > 5.0))
+        _run(tmp_path, observer=_kill_when(lambda s: s.phase == "Measure" and _measured_s(s) > 5.0))
     rows, _ = _rows(tmp_path)
     assert [r["status"] for r in rows] == ["started"] and rows[0]["end_t"] is None
     assert _run(tmp_path, resume=True)["outcome"] == "completed"
@@ -83,14 +88,15 @@ def test_a_pause_during_a_measurement_is_one_commit(tmp_path, monkeypatch):
         if progress.phase == "Paused":
             raise Killed("paused")  # the record's close must roll back with it
 
-    def pause_while_measuring(now, session, executive):
-        runner = executive.runner
-        if runner.state == "Measure" and runner.behaviour.done_s > 4.0:
-            runner.pause(now, "manual override")
+    controls = RunControls()
+
+    def pause_while_measuring(snapshot, truth):  # B: manual override, the measurement paused
+        if snapshot.phase == "Measure" and _measured_s(snapshot) > 4.0:
+            controls.press("b")
 
     monkeypatch.setattr(Journal, "save_progress", save_then_die)
     with pytest.raises(Killed):
-        _run(tmp_path, observer=pause_while_measuring)
+        _run(tmp_path, observer=pause_while_measuring, controls=controls)
     monkeypatch.setattr(Journal, "save_progress", original)
     assert saves[-1] == ("Paused", True)  # inside the transaction that closes the record
     rows, progress = _rows(tmp_path)
@@ -104,7 +110,7 @@ def test_the_operators_gps_shift_survives_a_restart(tmp_path):
     stays = Scenario(gps=GpsSpec(model="rtk_fixed"), faults=[FaultSpec(at_s=3.0, kind="gps_jump", dx_m=0.0, dy_m=1.2)])
     with pytest.raises(Killed):  # Y accepts the step; killed on the way to p2
         _run(tmp_path, scenario=stays, pad_script=[PadStep(at_s=10.0, press="y")],
-             observer=_kill_when(lambda r: r.index == 1 and r.state == "Navigate"))
+             observer=_kill_when(lambda s: s.waypoint_index == 1 and s.phase == "Navigate"))
     _, progress = _rows(tmp_path)
     assert progress.operator_shift
     summary = _run(tmp_path, resume=True, scenario=Scenario(gps=GpsSpec(model="rtk_fixed")))

@@ -128,7 +128,9 @@ def test_a_slow_flux_fit_runs_off_the_tick_and_the_record_still_closes_with_it(t
     monkeypatch.setattr(measurement_close, "compute_flux", slow_fit)
     gaps, last = [], []
 
-    def observer(now, session, executive):
+    def observer(snapshot, truth):
+        if snapshot.outcome is not None:
+            return  # the run's last snapshot, after the stand-down: not a tick
         t = time.perf_counter()
         if last:
             gaps.append(t - last[0])

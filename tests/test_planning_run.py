@@ -20,9 +20,9 @@ def test_the_field_mission_with_the_chamber_ahead_stays_inside_and_lands_the_cha
     checker = FootprintChecker.of(mission, robot)
     steps = []
 
-    def truth(now, pose, runner):
-        steps.append(now)
-        checker.observe(now, pose, runner)
+    def truth(view, snapshot):
+        steps.append(view.t_s)
+        checker.observe(view, snapshot)
 
     summary = run_mission(mission, robot, RunOptions(db=str(tmp_path / "j.db"), record=False, truth_observer=truth))
     assert summary["outcome"] == "completed"

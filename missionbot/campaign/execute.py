@@ -117,7 +117,6 @@ def execute(job: RunJob, keep: Path | None = None) -> dict:
     from missionbot.campaign.version import VersionMismatch, code_version
 
     files = job.files
-    taps, observer = invariants.start_taps()
     result = {"run": job.run, "seed": job.seed, "mission": job.label, "scenario": job.drawn,
               "params": dict(job.params), "violations": [], "error": None, "code_version": code_version()}
     if job.code_version and job.code_version != result["code_version"]:
@@ -131,6 +130,7 @@ def execute(job: RunJob, keep: Path | None = None) -> dict:
             scenario = load_scenario(paths["scenario"])
             pad = load_pad_script(scenario.pad, robot.pad) if scenario.pad else None
             mission = load_mission(paths["mission"])
+            taps, observer = invariants.start_taps(robot)  # one_wheel, end: each tick's truth view
             truth = FootprintChecker.of(mission, robot)  # boundary, keep_out, plot_trampled: every physics step
             summary = run_mission(mission, robot, RunOptions(
                 db=str(folder / "journal.db"), seed=job.seed, scenario=scenario, pad_script=pad,

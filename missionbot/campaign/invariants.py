@@ -1,12 +1,13 @@
 """The robot's invariants, judged against the truth of a finished run: taps collect what they need
-tick by tick (the simulator's pose, the frames the controllers received), checks turn a run's
-evidence into violations. Each violation is a text ``"<kind>: <what, where, when>"``; the kinds are
-the design's (`misplaced`, `misleading`, `measured_twice`, `one_wheel`, `boundary`, `keep_out`,
-`plot_trampled`, `outcome`, `exception`, `worker_lost`).
+tick by tick from the run's truth views (the simulator's pose, the frames the controllers
+received), checks turn a run's evidence into violations. Each violation is a text
+``"<kind>: <what, where, when>"``; the kinds are the design's (`misplaced`, `misleading`,
+`measured_twice`, `one_wheel`, `boundary`, `keep_out`, `plot_trampled`, `outcome`, `exception`,
+`worker_lost`).
 
 A new invariant plugs in by registration, without touching the engine:
 
-    TAPS.append(MyTap)        # a class: MyTap() has .name, .observe(now, session, executive), .result()
+    TAPS.append(MyTap)        # a class: MyTap(robot) has .name, .observe(snapshot, truth), .result()
     CHECKS.append(my_check)   # my_check(evidence: RunEvidence) -> list[str]
 """
 from __future__ import annotations
@@ -120,16 +121,17 @@ class OneWheelTap:
 
     name = "one_wheel"
 
-    def __init__(self):
-        self.check = None
+    def __init__(self, robot):
+        self.check = frame_check.for_robot(robot)
+        self.fed = False
 
-    def observe(self, now, session, executive) -> None:
-        if self.check is None and session.sim is not None:
-            self.check = frame_check.for_robot(session.robot)
-            self.check.attach(session.sim.controllers.values(), now)
+    def observe(self, snapshot, truth) -> None:
+        if truth is not None:
+            self.check.feed(truth)
+            self.fed = True
 
     def result(self):
-        return [] if self.check is None else frame_check.one_wheel(self.check)
+        return frame_check.one_wheel(self.check) if self.fed else []
 
 
 class EndTap:
@@ -137,30 +139,30 @@ class EndTap:
 
     name = "end"
 
-    def __init__(self):
+    def __init__(self, robot):
         self.xy: tuple[float, float] | None = None
 
-    def observe(self, now, session, executive) -> None:
-        if session.sim is not None:
-            pose = session.sim.true_pose
-            self.xy = (pose.x, pose.y)
+    def observe(self, snapshot, truth) -> None:
+        if truth is not None:
+            self.xy = (truth.pose.x, truth.pose.y)
 
     def result(self):
         return None if self.xy is None else [round(self.xy[0], 3), round(self.xy[1], 3)]
 
 
-TAPS: list[Callable[[], Any]] = [OneWheelTap, EndTap]
+TAPS: list[Callable[[Any], Any]] = [OneWheelTap, EndTap]
 CHECKS: list[Callable[[RunEvidence], list[str]]] = [misplaced, misleading, measured_twice, one_wheel, outcome,
                                                     exception]
 
 
-def start_taps() -> tuple[list, Callable]:
-    """Fresh taps for one run and the observer that feeds them after each control tick."""
-    taps = [make() for make in TAPS]
+def start_taps(robot) -> tuple[list, Callable]:
+    """Fresh taps for one run of ``robot`` and the run observer (``RunOptions.observer``) that
+    feeds them each tick's snapshot and truth view."""
+    taps = [make(robot) for make in TAPS]
 
-    def observer(now, session, executive):
+    def observer(snapshot, truth):
         for tap in taps:
-            tap.observe(now, session, executive)
+            tap.observe(snapshot, truth)
     return taps, observer
 
 

@@ -91,7 +91,7 @@ class Recorder:
         self._faults = 0
         self._fixes = 0
         self._gas_seen = None
-        self._events = {"estimator": 0, "executive": 0}
+        self._events = 0
         self.truth = array("d")  # x, y, x, y, …: an hour's path in kilobytes, not megabytes
         self.estimate = array("d")
         self._log_static(mission)
@@ -126,96 +126,91 @@ class Recorder:
     def _set_time(self, t: float) -> None:
         self.rec.set_time(TIMELINE, duration=t)
 
-    def observe(self, now: float, session, executive) -> None:
-        """Called after each control tick."""
-        drive, sim, localiser = session.drive, session.sim, session.localiser
+    def observe(self, snapshot, truth=None) -> None:
+        """After each control tick: the tick's ``snapshot.Snapshot`` and, in simulation, its
+        ``snapshot.Truth`` (None on hardware)."""
+        now = snapshot.t_s
         tick = int(round(now * 20))
-        for side, node in drive.nodes.items():
-            name = side.value
-            states = (node.nmt.state, node.power.state)
+        nodes = {n.name: n for n in snapshot.drive.nodes}
+        for name, node in nodes.items():
+            states = (node.nmt, node.cia402)
             if self._node_states.get(name) != states:  # the controllers' own machines, as lanes
                 self._node_states[name] = states
                 self._set_time(now)
                 self.rec.log(f"fsm/node/{name}/nmt", rr.StateChange(state=states[0]))
                 self.rec.log(f"fsm/node/{name}/cia402", rr.StateChange(state=states[1]))
+        sides = [nodes.get(side.value) for side in SIDES]
         if tick % 2 == 0:  # 10 Hz of speed, 5 Hz of electrics
             rpm = []
-            for side in SIDES:
-                sent, feedback = drive.last_sent.get(side), drive.nodes[side].feedback
-                rpm += [NAN if sent is None else float(sent[1]), NAN if feedback is None else feedback.motor_rpm]
+            for node in sides:
+                sent, actual = (None, None) if node is None else (node.sent_rpm, node.rpm)
+                rpm += [NAN if sent is None else float(sent), NAN if actual is None else actual]
             self._add("drive/rpm", now, rpm)
-        power = [drive.nodes[side].power_reading for side in SIDES] if tick % 4 == 0 else [None, None]
+        power = [n if n is not None and n.iq is not None else None for n in sides] if tick % 4 == 0 else [None, None]
         if any(p is not None for p in power):
             self._add("drive/current", now, [_value(p, f) for p in power for f in ("iq", "id")])
             self._add("drive/battery_current", now, [_value(p, "battery_current") for p in power])
             self._add("drive/voltage", now, [_value(p, "capacitor_voltage") for p in power])
             self._add("drive/heatsink", now, [_value(p, "heatsink_temperature") for p in power])
-        pad = executive.pad
-        if pad is not None and pad.state.connected and tick % 4 == 0:
-            self._add("drive/pad", now, [pad.axis(pad.cfg.linear_axis), pad.axis(pad.cfg.angular_axis),
-                                         float(pad.cfg.enable_button in pad.state.held)])
-        gas = session.gas
-        if gas is not None and gas.latest is not None and gas.latest is not self._gas_seen:
-            self._gas_seen = reading = gas.latest
-            self._add("gas", reading.t, [reading.values.get(gas.gas, NAN)])
-        ekf = localiser.ekf if localiser is not None else None
+        pad = snapshot.pad
+        if pad is not None and pad.connected and tick % 4 == 0:
+            self._add("drive/pad", now, [pad.linear, pad.angular, float(pad.enable_held)])
+        gas = snapshot.gas
+        if gas is not None and gas.count != self._gas_seen:
+            self._gas_seen = gas.count
+            self._add("gas", gas.t_s, [gas.value])
+        pose = snapshot.pose
         if tick % PATH_DECIMATION == 0:  # the paths drawn at the end: 2 Hz is plenty, and stays small
-            if sim is not None:
-                self.truth.extend((sim.true_pose.x, sim.true_pose.y))
-            if ekf is not None and ekf.initialised:
-                self.estimate.extend((ekf.pose.x, ekf.pose.y))
+            if truth is not None:
+                self.truth.extend((truth.pose.x, truth.pose.y))
+            if pose is not None:
+                self.estimate.extend((pose.x, pose.y))
         if now - self._pose_at >= POSE_EVERY_S:
             self._pose_at = now
-            self._log_poses(now, sim, ekf)
-        new_faults = self._log_events(now, executive, localiser)
+            self._log_poses(now, truth, pose)
+        new_faults = self._log_events(snapshot)
         if new_faults or now - self._flushed_at >= self.flush_every_s:
             self.flush(now)
 
-    def _log_poses(self, now: float, sim, ekf) -> None:
-        if sim is not None:
-            p = sim.true_pose
+    def _log_poses(self, now: float, truth, pose) -> None:
+        if truth is not None:
+            p = truth.pose
             self._add_point("world/robot/true", now, (p.x, p.y), 0.15, TRUE_COLOUR)
-            chamber = "up" if sim.chamber.is_up else "down" if sim.chamber.is_down else "moving"
-            if chamber != self._chamber_state:
-                self._chamber_state = chamber
+            if truth.chamber != self._chamber_state:
+                self._chamber_state = truth.chamber
                 self._set_time(now)
-                self.rec.log("fsm/chamber", self.rr.StateChange(state=chamber))
-        if ekf is not None and ekf.initialised:
-            p = ekf.pose
-            self._add_point("world/robot/estimate", now, (p.x, p.y), 0.12, ESTIMATE_COLOUR)
+                self.rec.log("fsm/chamber", self.rr.StateChange(state=truth.chamber))
+        if pose is not None:
+            self._add_point("world/robot/estimate", now, (pose.x, pose.y), 0.12, ESTIMATE_COLOUR)
 
-    def _log_events(self, now: float, executive, localiser) -> int:
+    def _log_events(self, snapshot) -> int:
         """Transitions and faults since the last tick, and the new GPS fixes buffered; returns the
         number of new faults."""
         rr = self.rr
-        new_faults = len(executive.faults) - self._faults
-        transitions = executive.transitions
+        faults, transitions = snapshot.faults, snapshot.transitions
+        new_faults = len(faults) - self._faults
         if len(transitions) > self._transitions:
             for t in transitions[self._transitions:]:
-                self._set_time(t.t)
+                self._set_time(t.t_s)
                 self.rec.log(f"fsm/{t.machine}", rr.StateChange(state=t.dest))
                 self.rec.log("log/transitions", rr.TextLog(f"{t.machine}: {t.source} → {t.dest} ({t.cause})",
                                                            level="INFO"))
             self._transitions = len(transitions)
-        if len(executive.faults) > self._faults:
-            for f in executive.faults[self._faults:]:
-                self._set_time(f.t)
-                self.rec.log("log/events", rr.TextLog(f"{f.source}: {f.kind.value}: {f.text}", level="WARN"))
-            self._faults = len(executive.faults)
-        told = (("estimator", localiser.ekf.events if localiser is not None else []), ("executive", executive.events))
-        for source, events in told:  # gating episodes, holds, shifts, heading re-initialisations
-            for e in events[self._events[source]:]:
-                e = e if isinstance(e, dict) else e.as_json()
-                self._set_time(e["t_s"])
-                self.rec.log("log/events", rr.TextLog(f"{e['kind']}: {e['text']}", level="INFO"))
-            self._events[source] = len(events)
-        log = localiser.log if localiser is not None else None
-        if log is not None and log.fix_count > self._fixes:
-            new = min(log.fix_count - self._fixes, len(log.fixes))
-            fixes = list(log.fixes)[-new:]
-            self._fixes = log.fix_count
-            for t, x, y, sigma, accepted in fixes:
-                self._add_point("world/gps", t, (x, y), max(sigma, 0.02), GPS_COLOUR if accepted else (250, 160, 0))
+        if len(faults) > self._faults:
+            for f in faults[self._faults:]:
+                self._set_time(f.t_s)
+                self.rec.log("log/events", rr.TextLog(f"{f.source}: {f.kind}: {f.text}", level="WARN"))
+            self._faults = len(faults)
+        for e in snapshot.events[self._events:]:  # gating episodes, holds, shifts, heading re-initialisations
+            self._set_time(e.t_s)
+            self.rec.log("log/events", rr.TextLog(f"{e.kind}: {e.text}", level="INFO"))
+        self._events = len(snapshot.events)
+        if snapshot.gps_fix_count > self._fixes:
+            new = min(snapshot.gps_fix_count - self._fixes, len(snapshot.gps_fixes))
+            self._fixes = snapshot.gps_fix_count
+            for fix in snapshot.gps_fixes[len(snapshot.gps_fixes) - new:]:
+                self._add_point("world/gps", fix.t_s, (fix.x, fix.y), max(fix.sigma_m, 0.02),
+                                GPS_COLOUR if fix.accepted else (250, 160, 0))
         return new_faults
 
     def flush(self, now: float) -> None:

@@ -147,16 +147,12 @@ class FootprintChecker:
     def _text_trampled(self, now, pid, d) -> str:
         return f"t={now:.2f}: a wheel {d:.2f} m from plot {pid} (clearance {self.clearance_m} m)"
 
-    def observe(self, now: float, true_pose, runner) -> None:
-        """For run_mission's truth_observer: the runner tells which plots the wheels may near."""
-        wps = runner.mission.waypoints
-        allowed = set()
-        if runner.index < len(wps):
-            allowed.add(wps[runner.index].id)
-        last = runner.last_parked_id()  # the robot leaves from there (a skipped plot was never reached)
-        if last is not None:
-            allowed.add(last)
-        self.check(now, true_pose.x, true_pose.y, true_pose.yaw, frozenset(allowed))
+    def observe(self, truth, snapshot) -> None:
+        """A run's truth observer (``RunOptions.truth_observer``, every physics step): the true pose,
+        and from the run's latest snapshot the plots the wheels may near (the target, the one left from)."""
+        allowed = frozenset(p for p in (snapshot.waypoint_id, snapshot.left_from) if p is not None)
+        pose = truth.pose
+        self.check(truth.t_s, pose.x, pose.y, pose.yaw, allowed)
 
     def violations(self) -> list[str]:
         return [f"{kind}: {text}" for kind, texts in self.texts.items() for text in texts]

@@ -1,14 +1,17 @@
 """All wheels or none, judged at the frame level against the simulated controllers' truth.
 
-A tap on each simulated controller records every RPDO it receives and every true CiA 402 state
-change. The check never asks the drive what it believes: a nonzero target velocity that reaches
-any controller later than one tick plus one TPDO period after some controller truly left
-Operation Enabled (or before it ever got there) is a violation. That allowance is what the
-master cannot avoid: the state change is seen with the next TPDO, and acted on in the next tick."""
+It is fed every RPDO each simulated controller receives and every true CiA 402 state change (a
+run's truth views carry them, ``snapshot.Truth.received``). The check never asks the drive what
+it believes: a nonzero target velocity that reaches any controller later than one tick plus one
+TPDO period after some controller truly left Operation Enabled (or before it ever got there) is a
+violation. That allowance is what the master cannot avoid: the state change is seen with the next
+TPDO, and acted on in the next tick."""
 from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+
+from missionbot.snapshot import RpdoReceived
 
 logger = logging.getLogger(__name__)
 
@@ -49,14 +52,22 @@ class FrameCheck:
         return self.tick_s + self.tpdo_period_s + 1e-6
 
     def attach(self, controllers, now: float) -> FrameCheck:
-        """``controllers``: the simulated controllers (anything with ``name``, ``power.state`` and ``tap``).
-        A controller not in Operation Enabled now counts as having left it now."""
+        """For a harness that holds the simulated controllers (anything with ``name``, ``power.state``
+        and ``tap``); a run's observers use ``feed``. A controller not in Operation Enabled now
+        counts as having left it now."""
         for controller in controllers:
             controller.tap = self
             self._controllers.append(controller)
-            if controller.power.state != ENABLED:
-                self._begin(controller.name, now)
+            self.state(controller.name, now, None, controller.power.state)
         return self
+
+    def feed(self, truth) -> None:
+        """A truth view's frames and state changes, in the order they happened (``snapshot.Truth``)."""
+        for event in truth.received:
+            if isinstance(event, RpdoReceived):
+                self.rpdo(event.controller, event.t, event.cob_id, event.target_rpm, event.operational)
+            else:
+                self.state(event.controller, event.t, event.old, event.new)
 
     def detach(self) -> None:
         for controller in self._controllers:
@@ -69,8 +80,9 @@ class FrameCheck:
         del self.episodes[:-1000]  # bounded: the worst is kept separately
 
     # -- the tap ------------------------------------------------------------------------------
-    def state(self, controller: str, t: float, old: str, new: str) -> None:
-        if old == ENABLED and new != ENABLED:
+    def state(self, controller: str, t: float, old: str | None, new: str) -> None:
+        """``old`` None: the controller's state when the check began (not enabled: as if it left then)."""
+        if old in (ENABLED, None) and new != ENABLED:
             self._begin(controller, t)
         elif new == ENABLED and controller in self._open:
             self._open.pop(controller).back_at = t
@@ -108,19 +120,23 @@ def for_robot(robot) -> FrameCheck:
     return FrameCheck(1.0 / robot.can.command_rate_hz, tpdo_ms / 1000.0)
 
 
-def observer(robot, then=None):
-    """A run observer (``RunOptions.observer``) that attaches a check to the simulated robot at the
-    first control tick; the check is the returned observer's ``check`` attribute."""
-    check = for_robot(robot)
+class CheckedObserver:
+    """A run observer (``RunOptions.observer``) that feeds a check from every truth view, then
+    hands the view on to ``then``; read the check as ``.check``."""
 
-    def observe(now, session, executive):
-        if not check._controllers and session.sim is not None:
-            check.attach(session.sim.controllers.values(), now)
-        if then is not None:
-            then(now, session, executive)
+    def __init__(self, check: FrameCheck, then=None):
+        self.check, self.then = check, then
 
-    observe.check = check
-    return observe
+    def __call__(self, snapshot, truth) -> None:
+        if truth is not None:
+            self.check.feed(truth)
+        if self.then is not None:
+            self.then(snapshot, truth)
+
+
+def observer(robot, then=None) -> CheckedObserver:
+    """The robot's check (``for_robot``) as a run observer."""
+    return CheckedObserver(for_robot(robot), then)
 
 
 def one_wheel(check: FrameCheck, limit: int = 5) -> list[str]:

@@ -1,38 +1,46 @@
 """Builds the tick's Snapshot (missionbot/snapshot.py) from the session, the executive and the
 mission runner: the only reader of their insides on the snapshot's behalf. Called once per control
-tick; what changes seldom (plots, path, the closure's series, the running fit) is rebuilt only
-when it changed, so a tick costs tens of microseconds."""
+tick; what changes seldom (plots, path, the closure's series, the running fit, the logs) is
+rebuilt only when it changed, so a tick costs tens of microseconds."""
 from __future__ import annotations
 
 import logging
 import math
 import time
 from collections import deque
+from dataclasses import dataclass, field
 
+from missionbot.config.mission import yaw_to_compass_deg
+from missionbot.estimation.radius import CIRCULAR_95, ellipse95
 from missionbot.fsm import mission as m
 from missionbot.fsm import modes
 from missionbot.snapshot import (
-    FIT_EVERY_S,
-    PATH_EVERY_S,
-    PATH_POINTS,
-    RADIUS95_PER_SIGMA,
+    GPS_FIXES_KEPT,
+    CanView,
     Closure,
+    CommandView,
     DriveView,
+    EventView,
     FaultView,
+    FixView,
+    GasView,
     Hold,
     Localisation,
     NodeView,
+    PadView,
     PlotView,
     PoseView,
     RunningFit,
     Snapshot,
-    _finite,
-    _Series,
-    compass_deg,
-    ellipse95,
+    TransitionView,
 )
 
 logger = logging.getLogger(__name__)
+
+FIT_EVERY_S = 1.0  # the running fit of the closure's series
+PATH_EVERY_S = 0.5  # the driven path's spacing
+PATH_POINTS = 4000  # the driven path kept (33 min at 2 Hz); older points are dropped
+SERIES_POINTS = 2000  # the closure's series kept for readers
 
 PARK_OVERHEAD_S = 8.0  # a park's settle and re-approach, for the ETA
 KEYS = {  # the way out of each kind of wait: the pad's button (the console's button of the same name)
@@ -42,6 +50,21 @@ KEYS = {  # the way out of each kind of wait: the pad's button (the console's bu
     "restart": "A start (resume where it stopped)",
     "self": "none: resumes by itself (B pauses)",
 }
+
+
+def _finite(value) -> float | None:
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+@dataclass
+class _Series:
+    closure_t: float | None = None
+    t: deque = field(default_factory=lambda: deque(maxlen=SERIES_POINTS))
+    ppb: deque = field(default_factory=lambda: deque(maxlen=SERIES_POINTS))
+    seen: int = 0
+    fit: RunningFit | None = None
+    fit_at: float = -math.inf
+    frozen: tuple = ((), ())
 
 
 class SnapshotBuilder:
@@ -68,6 +91,8 @@ class SnapshotBuilder:
                                                         chamber.air_temperature_c + 273.15)) \
             * chamber.volume_m3 / chamber.area_m2 * 3600.0
         self._tail_s = self._static_tail()
+        self._logs = _Logs()
+        self._gas_seen, self._gas_count = None, 0
 
     # -- the ETA: each waypoint's own time, and the legs between them -----------------------------
     def _task_s(self, task) -> float:
@@ -115,9 +140,9 @@ class SnapshotBuilder:
             cov = ekf.kf.P
             ellipse = ellipse95(float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]))
         except (AttributeError, IndexError, TypeError):
-            ellipse = (RADIUS95_PER_SIGMA * sigma, RADIUS95_PER_SIGMA * sigma, 0.0)
+            ellipse = (CIRCULAR_95 * sigma, CIRCULAR_95 * sigma, 0.0)
         radius = ekf.radius95(*self.robot.chamber.offset_m)  # at the chamber, from the full covariance
-        return p, PoseView(p.x, p.y, compass_deg(p.yaw), float(sigma), float(radius), ellipse)
+        return p, PoseView(p.x, p.y, yaw_to_compass_deg(p.yaw), float(sigma), float(radius), ellipse)
 
     def _localisation(self, now: float) -> Localisation:
         localiser = self.session.localiser
@@ -134,11 +159,15 @@ class SnapshotBuilder:
         drive = self.session.drive
         nodes = []
         for side, node in drive.nodes.items():
-            fb, power = node.feedback, node.power_reading
+            fb, power, sent = node.feedback, node.power_reading, drive.last_sent.get(side)
+            electrics = (None,) * 5 if power is None else (
+                power.iq, power.id, power.battery_current, power.capacitor_voltage, power.heatsink_temperature)
             nodes.append(NodeView(side.value, str(node.nmt.state), str(node.power.state),
                                   None if fb is None else fb.motor_rpm,
-                                  None if power is None else _finite(power.battery_voltage)))
-        return DriveView(self.executive.mode.state, drive.healthy, tuple(nodes))
+                                  None if power is None else _finite(power.battery_voltage),
+                                  None if sent is None else int(sent[1]), *electrics))
+        command = CommandView(drive.command.v, drive.command.omega, drive.enable)
+        return DriveView(self.executive.mode.state, drive.healthy, tuple(nodes), command)
 
     def _drive_now(self, outcome: str | None) -> DriveView:
         """The run's last snapshot keeps the drive as the last tick saw it (it has been stood down since)."""
@@ -210,7 +239,8 @@ class SnapshotBuilder:
         behaviour = runner.behaviour
         ts, ppb = series.frozen
         return Closure(runner.waypoint.id, runner.closure_t, now - runner.closure_t, behaviour.duration_s,
-                       behaviour.remaining_s, ppb[-1] if ppb else None, ts, ppb, series.fit)
+                       behaviour.remaining_s, ppb[-1] if ppb else None, ts, ppb, series.fit,
+                       behaviour.done_s, len(samples))
 
     def _running_fit(self, series: _Series) -> RunningFit | None:
         from missionbot.flux.fits import linear_fit
@@ -233,27 +263,95 @@ class SnapshotBuilder:
                 flux, se = same
         return RunningFit(len(pairs), fit.f0, fit.c0, flux, se)
 
+    def _pad(self) -> PadView | None:
+        pad = self.executive.pad
+        if pad is None:
+            return None
+        cfg = pad.cfg
+        return PadView(pad.state.connected, pad.axis(cfg.linear_axis), pad.axis(cfg.angular_axis),
+                       cfg.enable_button in pad.state.held)
+
+    def _can(self) -> CanView:
+        c = self.session.link.counters
+        return CanView(c.frames_tx, c.frames_rx, c.errors, c.recoveries, c.malformed)
+
     # -- the snapshot ---------------------------------------------------------------------------
-    def build(self, now: float, outcome: str | None = None) -> Snapshot:
+    def build(self, now: float, truth=None, outcome: str | None = None) -> Snapshot:
+        """This tick's snapshot; ``truth``: this tick's truth view (simulation), for the console's
+        simulation-only fields."""
         self.seq += 1
-        ex, runner, sim = self.executive, self.runner, self.session.sim
+        return self._build(self.seq, now, truth, outcome)
+
+    def initial(self, now: float) -> Snapshot:
+        """The run as it stands before its first tick (seq 0, never published, the driven path
+        not begun): what a truth observer sees before the first control tick."""
+        return self._build(0, now, None, None, drive=False)
+
+    def _build(self, seq: int, now: float, truth, outcome: str | None, drive: bool = True) -> Snapshot:
+        ex, runner = self.executive, self.runner
         pose, pose_view = self._pose()
-        if pose is not None and now - self._path_t >= PATH_EVERY_S:
+        if drive and pose is not None and now - self._path_t >= PATH_EVERY_S:
             self._path_t = now
             self._path.append((round(pose.x, 3), round(pose.y, 3)))
             self._path_frozen = tuple(self._path)
         if len(self._faults) != len(ex.faults):
             self._faults = tuple(FaultView(f.t, f.source, f.kind.value, f.text) for f in ex.faults)
         true_pose = true_speed = true_chamber = None
-        if sim is not None:
-            tp = sim.true_pose
-            true_pose, true_speed = (tp.x, tp.y, tp.yaw), float(getattr(sim.world, "v", 0.0))
-            true_chamber = "up" if sim.chamber.is_up else "down" if sim.chamber.is_down else "moving"
+        if truth is not None:
+            tp = truth.pose
+            true_pose, true_speed, true_chamber = (tp.x, tp.y, tp.yaw), truth.speed_mps, truth.chamber
         index = runner.index
+        logs = self._logs.update(ex, self.session.localiser)
         return Snapshot(
-            self.seq, now, time.time(), self.mission.name, self.run_id, index,
+            seq, now, time.time(), self.mission.name, self.run_id, index,
             self.mission.waypoints[index].id if index < len(self.mission.waypoints) else None,
             runner.state, runner.paused_phase if runner.state in (m.PAUSED, m.RESUMING) else None,
             runner.chamber.state, self._eta(pose), pose_view, self._localisation(now), self._drive_now(outcome),
             self._holds(now), self._faults, self._closure(now), self._plots_now(), self.boundary, self.keep_outs,
-            self.planned_path, self._path_frozen, true_pose, true_speed, true_chamber, runner.finished, outcome)
+            self.planned_path, self._path_frozen, true_pose, true_speed, true_chamber, runner.finished, outcome,
+            runner.task_index, runner.last_parked_id(), self._pad(), self._gas(), self._can(), *logs)
+
+    def _gas(self) -> GasView | None:
+        gas = self.session.gas
+        latest = gas.latest if gas is not None else None
+        if latest is None:
+            return None
+        if latest is not self._gas_seen:
+            self._gas_seen, self._gas_count = latest, self._gas_count + 1
+        return GasView(self._gas_count, latest.t, latest.values.get(gas.gas, math.nan), latest.ok)
+
+
+class _Logs:
+    """The machines' transitions, the estimator's and the executive's events and the latest GPS
+    fixes, as the snapshot's tuples: each rebuilt only when its log grew."""
+
+    def __init__(self):
+        self.transitions: tuple[TransitionView, ...] = ()
+        self.events: list[EventView] = []
+        self.events_frozen: tuple[EventView, ...] = ()
+        self._told = {"estimator": 0, "executive": 0}
+        self.fixes: tuple[FixView, ...] = ()
+        self.fix_count = 0
+
+    def update(self, executive, localiser) -> tuple:
+        log = executive.transitions
+        if len(log) != len(self.transitions):
+            self.transitions = self.transitions + tuple(
+                TransitionView(t.t, t.machine, t.source, t.dest, t.cause) for t in log[len(self.transitions):])
+        grew = False
+        for source, events in (("estimator", localiser.ekf.events if localiser is not None else []),
+                               ("executive", executive.events)):
+            for e in events[self._told[source]:]:
+                e = e if isinstance(e, dict) else e.as_json()
+                self.events.append(EventView(e["t_s"], source, e["kind"], e["text"]))
+                grew = True
+            self._told[source] = len(events)
+        if grew:
+            self.events_frozen = tuple(self.events)
+        fixes = localiser.log if localiser is not None else None
+        if fixes is not None and fixes.fix_count != self.fix_count:
+            self.fix_count = fixes.fix_count
+            kept = fixes.fixes
+            recent = (kept[i] for i in range(-min(GPS_FIXES_KEPT, len(kept)), 0))
+            self.fixes = tuple(FixView(t, x, y, sigma, accepted) for t, x, y, sigma, accepted in recent)
+        return self.transitions, self.events_frozen, self.fixes, self.fix_count

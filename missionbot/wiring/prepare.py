@@ -1,0 +1,38 @@
+"""A run's first step: the mission planned and ordered, and refused where a plot cannot be reached
+or the plan cannot be made, before anything opens (no bus, no journal, no worker)."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+from missionbot.config.mission import Mission
+from missionbot.config.robot import RobotConfig
+from missionbot.config.scenario import Scenario
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Prepared:
+    mission: Mission  # in the order it is driven
+    planner: object  # planning.plan.MissionPlanner of the ordered mission
+    plan_json: dict  # the summary's plan (once: the summary is written at every phase change)
+    scenario: Scenario
+
+    @property
+    def planned_path(self) -> tuple[tuple[float, float], ...]:
+        return tuple(tuple(point) for leg in self.plan_json["legs"] for point in leg["path"])
+
+
+def prepare(mission: Mission, robot: RobotConfig, scenario: Scenario | None) -> Prepared:
+    """Raises the planner's refusal (a ValueError naming the plot) for a mission that cannot be driven."""
+    from missionbot.behaviors.controllers import planner_for
+    from missionbot.planning.plan import ordered, refuse_unplanned, refuse_unreachable
+
+    scenario = scenario or Scenario()
+    planner = refuse_unreachable(mission, planner_for(mission, robot))  # an unreachable plot: refused before anything moves
+    as_filed = mission
+    mission, _ = ordered(mission, planner, scenario.start.pose)
+    planner.mission = mission
+    plan = refuse_unplanned(as_filed, planner.plan(scenario.start.pose, list(range(len(mission.waypoints)))))
+    return Prepared(mission, planner, plan.as_json(), scenario)
