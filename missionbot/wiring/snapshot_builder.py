@@ -160,12 +160,13 @@ class SnapshotBuilder:
         nodes = []
         for side, node in drive.nodes.items():
             fb, power, sent = node.feedback, node.power_reading, drive.last_sent.get(side)
-            electrics = (None,) * 5 if power is None else (
-                power.iq, power.id, power.battery_current, power.capacitor_voltage, power.heatsink_temperature)
+            electrics = {} if power is None else {
+                "iq": power.iq, "id": power.id, "battery_current": power.battery_current,
+                "capacitor_voltage": power.capacitor_voltage, "heatsink_temperature": power.heatsink_temperature}
             nodes.append(NodeView(side.value, str(node.nmt.state), str(node.power.state),
                                   None if fb is None else fb.motor_rpm,
                                   None if power is None else _finite(power.battery_voltage),
-                                  None if sent is None else int(sent[1]), *electrics))
+                                  sent_rpm=None if sent is None else sent[1], **electrics))
         command = CommandView(drive.command.v, drive.command.omega, drive.enable)
         return DriveView(self.executive.mode.state, drive.healthy, tuple(nodes), command)
 
@@ -301,7 +302,7 @@ class SnapshotBuilder:
             tp = truth.pose
             true_pose, true_speed, true_chamber = (tp.x, tp.y, tp.yaw), truth.speed_mps, truth.chamber
         index = runner.index
-        logs = self._logs.update(ex, self.session.localiser)
+        transitions, events, fixes, fix_count = self._logs.update(ex, self.session.localiser)
         return Snapshot(
             seq, now, time.time(), self.mission.name, self.run_id, index,
             self.mission.waypoints[index].id if index < len(self.mission.waypoints) else None,
@@ -309,7 +310,8 @@ class SnapshotBuilder:
             runner.chamber.state, self._eta(pose), pose_view, self._localisation(now), self._drive_now(outcome),
             self._holds(now), self._faults, self._closure(now), self._plots_now(), self.boundary, self.keep_outs,
             self.planned_path, self._path_frozen, true_pose, true_speed, true_chamber, runner.finished, outcome,
-            runner.task_index, runner.last_parked_id(), self._pad(), self._gas(), self._can(), *logs)
+            task_index=runner.task_index, left_from=runner.last_parked_id(), pad=self._pad(), gas=self._gas(),
+            can=self._can(), transitions=transitions, events=events, gps_fixes=fixes, gps_fix_count=fix_count)
 
     def _gas(self) -> GasView | None:
         gas = self.session.gas

@@ -61,7 +61,7 @@ class TruthSource:
         sim = self.sim
         pose = sim.true_pose
         chamber = sim.chamber
-        pad = getattr(sim, "pad", None)
+        pad = sim.pad
         return Truth(
             now, TruePose(pose.x, pose.y, pose.yaw), float(sim.world.v), float(sim.world.omega),
             "up" if chamber.is_up else "down" if chamber.is_down else "moving",
