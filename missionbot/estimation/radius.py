@@ -8,12 +8,25 @@ import numpy as np
 
 CIRCULAR_95 = math.sqrt(-2.0 * math.log(0.05))  # 2.4477: a circular 2-D normal's 95 % radius per 1σ (√χ²₂(0.95))
 _THETA = np.linspace(0.0, 2.0 * math.pi, 240, endpoint=False)
+_COS2, _SIN2 = np.cos(_THETA) ** 2, np.sin(_THETA) ** 2
 
 
-def _inside(r: float, a: float, b: float) -> float:
-    """P(|e| < r) for independent axes with σ a ≥ b > 0 (polar integral of the density)."""
-    q = np.cos(_THETA) ** 2 / a ** 2 + np.sin(_THETA) ** 2 / b ** 2
-    return float(np.mean((1.0 - np.exp(-0.5 * r * r * q)) / q) / (a * b))
+def _polar(a: float, b: float) -> np.ndarray:
+    """The density's exponent per r² along each direction, for independent axes with σ a ≥ b > 0."""
+    return _COS2 / a ** 2 + _SIN2 / b ** 2
+
+
+def _inside(r: float, a: float, b: float, q: np.ndarray | None = None) -> float:
+    """P(|e| < r) for independent axes with σ a ≥ b > 0 (polar integral of the density); ``q``:
+    ``_polar(a, b)``, where the caller asks for many r."""
+    q = _polar(a, b) if q is None else q
+    # np.mean((1 - exp(-r²q/2)) / q), written out in place: the same operations, without the
+    # temporaries (the bisection asks 24 times a tick)
+    terms = np.multiply(q, -0.5 * r * r)
+    np.exp(terms, out=terms)
+    np.subtract(1.0, terms, out=terms)
+    np.divide(terms, q, out=terms)
+    return float(np.add.reduce(terms) / terms.size / (a * b))
 
 
 def radius95(cov: np.ndarray, probability: float = 0.95) -> float:
@@ -26,9 +39,10 @@ def radius95(cov: np.ndarray, probability: float = 0.95) -> float:
     if b / a > 0.999:
         return math.sqrt(-2.0 * math.log(1.0 - probability)) * a
     lo, hi = 0.0, 2.5 * a  # P(|e| < 2.5a) ≥ P(|e_major| < 2.5a) > 0.98
+    q = _polar(a, b)  # once: every tick asks (the mission runner, the snapshot)
     for _ in range(24):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _inside(mid, a, b) < probability else (lo, mid)
+        lo, hi = (mid, hi) if _inside(mid, a, b, q) < probability else (lo, mid)
     return hi
 
 
