@@ -71,7 +71,7 @@ def garbage_frames_lost() -> dict:
 
     def observer(snapshot, truth):
         if snapshot.outcome is None:  # the ticks, not the run's last snapshot after the stand-down
-            counts.append((sum(c.frames_sent for c in truth.controllers), snapshot.can.frames_rx,
+            counts.append((truth.frames_sent, snapshot.can.frames_rx,
                            truth.bus_garbage_frames))
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -294,7 +294,6 @@ class ControllerTruth:
     nmt_state: int  # its NMT state code (0x05 operational, 0x7F pre-operational, 0x04 stopped)
     cia402: str  # its CiA 402 state (OperationEnabled, SwitchOnDisabled, …)
     consumer_ms: int  # its heartbeat consumer time: 0 when it no longer watches the master
-    frames_sent: int
     faults: tuple[tuple[float, int], ...]  # (t, Sevcon fault id) of every fault it raised
 
 
@@ -328,6 +327,7 @@ class Truth:
     chamber: str  # up | down | moving, as the simulated chamber is
     controllers: tuple[ControllerTruth, ...]
     received: tuple[RpdoReceived | StateChanged, ...]  # in the order they happened, since this observer's last view
+    frames_sent: int  # by the simulated controllers, all of them, since power-on
     bus_garbage_frames: int  # random frames the simulated bus injected (a scenario's can_garbage)
     pad_rumbles: tuple[tuple[float, float, float], ...]  # (t, strength, duration_s) the simulated pad played
 

@@ -223,7 +223,7 @@ def test_can_garbage(tmp_path):
 
     def observer(snapshot, truth):
         if snapshot.outcome is None:  # the ticks (not the run's last snapshot, after the stand-down)
-            sent = sum(c.frames_sent for c in truth.controllers)
+            sent = truth.frames_sent
             counts.append((snapshot.t_s, sent, snapshot.can.frames_rx, truth.bus_garbage_frames))
 
     summary = run_scenario(tmp_path, "can-garbage", observer)

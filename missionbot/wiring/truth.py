@@ -21,6 +21,8 @@ class TruthSource:
         self._events: list = []
         self._base = 0  # the absolute index of _events[0]
         self._readers: list[TruthReader] = []
+        self._controllers: tuple[tuple, tuple[ControllerTruth, ...]] = ((), ())  # (what they were built from, them)
+        self._rumbles: tuple = ()
         for controller in sim.controllers.values():
             controller.tap = self
             self._events.append(StateChanged(controller.name, now, None, controller.power.state))
@@ -59,15 +61,27 @@ class TruthSource:
 
     def view(self, now: float, received: tuple) -> Truth:
         sim = self.sim
-        pose = sim.true_pose
-        chamber = sim.chamber
-        pad = sim.pad
+        pose, chamber, controllers = sim.true_pose, sim.chamber, sim.controllers.values()
         return Truth(
             now, TruePose(pose.x, pose.y, pose.yaw), float(sim.world.v), float(sim.world.omega),
-            "up" if chamber.is_up else "down" if chamber.is_down else "moving",
-            tuple(ControllerTruth(c.name, c.nmt_state, c.power.state, c.consumer_ms, c.frames_sent, tuple(c.fault_log))
-                  for c in sim.controllers.values()),
-            received, sim.hub.garbage_sent, tuple(pad.rumbles) if pad is not None else ())
+            "up" if chamber.is_up else "down" if chamber.is_down else "moving", self._controllers_now(),
+            received, sum(c.frames_sent for c in controllers), sim.hub.garbage_sent, self._rumbles_now())
+
+    # a view is built every physics step where a truth observer listens: what seldom changes is
+    # rebuilt only when it did (a fault log and the rumbles only grow)
+    def _controllers_now(self) -> tuple[ControllerTruth, ...]:
+        controllers = self.sim.controllers.values()
+        key = tuple((c.nmt_state, c.power.state, c.consumer_ms, len(c.fault_log)) for c in controllers)
+        if key != self._controllers[0]:
+            self._controllers = key, tuple(ControllerTruth(c.name, c.nmt_state, c.power.state, c.consumer_ms,
+                                                           tuple(c.fault_log)) for c in controllers)
+        return self._controllers[1]
+
+    def _rumbles_now(self) -> tuple:
+        pad = self.sim.pad
+        if pad is not None and len(pad.rumbles) != len(self._rumbles):
+            self._rumbles = tuple(pad.rumbles)
+        return self._rumbles
 
 
 class TruthReader:
