@@ -127,7 +127,8 @@ class Run:
                 outcome = "stuck"
             if self._stopped_by and not runner.finished:
                 outcome = "interrupted"
-                logger.warning("stopped by %s: zero, disable, pre-operational", signal.Signals(self._stopped_by[0]).name)
+                logger.warning("stopped by %s: zero, disable, pre-operational",
+                               signal.Signals(self._stopped_by[0]).name)
         except Exception as exc:  # bring-up failure and the like: reported, nothing driven
             logger.error("run failed: %s", exc)
             error = str(exc)

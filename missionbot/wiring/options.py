@@ -48,7 +48,8 @@ class RunOptions:
     truth_observer: object = None
     flux_pool: object = None  # an executor for the flux fits off the tick; None: a worker process in real time
     snapshots: object = None  # a snapshot.SnapshotBus: the tick publishes one Snapshot to it (console, status)
-    operator_inputs: object = None  # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
+    # a queue.SimpleQueue of (source, action, pad button): the console's pad-equivalent presses
+    operator_inputs: object = None
     controls: object = None  # a wiring.controls.RunControls: an observer's presses and stop (tests, tools)
 
     @property

@@ -30,7 +30,8 @@ def prepare(mission: Mission, robot: RobotConfig, scenario: Scenario | None) -> 
     from missionbot.planning.plan import ordered, refuse_unplanned, refuse_unreachable
 
     scenario = scenario or Scenario()
-    planner = refuse_unreachable(mission, planner_for(mission, robot))  # an unreachable plot: refused before anything moves
+    # an unreachable plot: refused before anything moves
+    planner = refuse_unreachable(mission, planner_for(mission, robot))
     as_filed = mission
     mission, _ = ordered(mission, planner, scenario.start.pose)
     planner.mission = mission
