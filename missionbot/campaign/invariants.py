@@ -1,12 +1,13 @@
 """The robot's invariants, judged against the truth of a finished run: taps collect what they need
-tick by tick (the simulator's pose, the frames the controllers received), checks turn a run's
-evidence into violations. Each violation is a text ``"<kind>: <what, where, when>"``; the kinds are
-the design's (`misplaced`, `misleading`, `measured_twice`, `one_wheel`, `boundary`, `keep_out`,
-`plot_trampled`, `outcome`, `exception`, `worker_lost`).
+tick by tick from the run's truth views (the simulator's pose, the frames the controllers
+received), checks turn a run's evidence into violations. Each violation is a text
+``"<kind>: <what, where, when>"``; the kinds are the design's (`misplaced`, `misleading`,
+`measured_twice`, `one_wheel`, `boundary`, `keep_out`, `plot_trampled`, `outcome`, `exception`,
+`worker_lost`).
 
 A new invariant plugs in by registration, without touching the engine:
 
-    TAPS.append(MyTap)        # a class: MyTap() has .name, .observe(now, session, executive), .result()
+    TAPS.append(MyTap)        # a class: MyTap(robot) has .name, .observe(snapshot, truth), .result()
     CHECKS.append(my_check)   # my_check(evidence: RunEvidence) -> list[str]
 """
 from __future__ import annotations
@@ -15,13 +16,13 @@ import logging
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from missionbot.estimation.radius import CIRCULAR_95
 from missionbot.trials import frame_check
 
 logger = logging.getLogger(__name__)
 
 MISPLACED_M = 0.10  # an unflagged measurement further than this from its plot is a violation
 MISLEADING_FACTOR = 3.0  # no measurement further from its plot than this many times its reported 95 % radius
-RADIUS95_PER_SIGMA = 2.45  # a circular 2-D error: the 95 % radius is 2.45 σ (when no radius95_m is reported)
 PLACE_FLAGS = {"gps_inconsistent", "gps_operator_shift", "low_accuracy"}  # flags that warn of the place
 KINDS = ("misplaced", "misleading", "measured_twice", "one_wheel", "boundary", "keep_out", "plot_trampled",
          "outcome", "exception", "worker_lost")
@@ -41,11 +42,11 @@ def kind_of(violation: str) -> str:
 
 
 def reported_radius95(wp: dict) -> float | None:
-    """The 95 % radius the robot reported for a waypoint (its own, else 2.45 σ)."""
+    """The 95 % radius the robot reported for a waypoint (its own, else a circular error's, from its σ)."""
     if wp.get("radius95_m") is not None:
         return wp["radius95_m"]
     sigma = wp.get("position_sigma_m")
-    return None if sigma is None else RADIUS95_PER_SIGMA * sigma
+    return None if sigma is None else CIRCULAR_95 * sigma
 
 
 def misplaced(evidence: RunEvidence) -> list[str]:
@@ -120,16 +121,17 @@ class OneWheelTap:
 
     name = "one_wheel"
 
-    def __init__(self):
-        self.check = None
+    def __init__(self, robot):
+        self.check = frame_check.for_robot(robot)
+        self.fed = False
 
-    def observe(self, now, session, executive) -> None:
-        if self.check is None and session.sim is not None:
-            self.check = frame_check.for_robot(session.robot)
-            self.check.attach(session.sim.controllers.values(), now)
+    def observe(self, snapshot, truth) -> None:
+        if truth is not None:
+            self.check.feed(truth)
+            self.fed = True
 
     def result(self):
-        return [] if self.check is None else frame_check.one_wheel(self.check)
+        return frame_check.one_wheel(self.check) if self.fed else []
 
 
 class EndTap:
@@ -137,30 +139,30 @@ class EndTap:
 
     name = "end"
 
-    def __init__(self):
+    def __init__(self, robot):
         self.xy: tuple[float, float] | None = None
 
-    def observe(self, now, session, executive) -> None:
-        if session.sim is not None:
-            pose = session.sim.true_pose
-            self.xy = (pose.x, pose.y)
+    def observe(self, snapshot, truth) -> None:
+        if truth is not None:
+            self.xy = (truth.pose.x, truth.pose.y)
 
     def result(self):
         return None if self.xy is None else [round(self.xy[0], 3), round(self.xy[1], 3)]
 
 
-TAPS: list[Callable[[], Any]] = [OneWheelTap, EndTap]
+TAPS: list[Callable[[Any], Any]] = [OneWheelTap, EndTap]
 CHECKS: list[Callable[[RunEvidence], list[str]]] = [misplaced, misleading, measured_twice, one_wheel, outcome,
                                                     exception]
 
 
-def start_taps() -> tuple[list, Callable]:
-    """Fresh taps for one run and the observer that feeds them after each control tick."""
-    taps = [make() for make in TAPS]
+def start_taps(robot) -> tuple[list, Callable]:
+    """Fresh taps for one run of ``robot`` and the run observer (``RunOptions.observer``) that
+    feeds them each tick's snapshot and truth view."""
+    taps = [make(robot) for make in TAPS]
 
-    def observer(now, session, executive):
+    def observer(snapshot, truth):
         for tap in taps:
-            tap.observe(now, session, executive)
+            tap.observe(snapshot, truth)
     return taps, observer
 
 
