@@ -20,17 +20,18 @@ from pathlib import Path
 
 import pytest
 from rich.console import Console
+from runs import lockstep
 
 from missionbot import cli
+from missionbot.config.mission import load_mission
 from missionbot.config.robot import load_robot
+from missionbot.config.scenario import load_scenario
 from missionbot.console.snapshot_json import snapshot_from_json
 from missionbot.console.terminal import change_lines, render
-from missionbot.config.mission import load_mission
-from missionbot.record.journal import Journal
-from missionbot.wiring.run import RunOptions, run_mission
-from missionbot.config.scenario import load_scenario
 from missionbot.estimation.radius import ellipse95
+from missionbot.record.journal import Journal
 from missionbot.snapshot import SnapshotBus
+from missionbot.wiring.run import RunOptions, run_mission
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = os.environ | {"PYTHONPATH": str(ROOT)}
@@ -56,10 +57,8 @@ def _lockstep(tmp_path, inputs=None, actions=None):
             inputs.put(("test", fed[0][1], fed[0][2]))
             fed.pop(0)
 
-    opts = RunOptions(seed=3, record=False, db=str(tmp_path / "j.db"), scenario=load_scenario(tmp_path / "s.yaml"),
-                      snapshots=bus, operator_inputs=inputs, observer=observer if actions else None,
-                      max_sim_s=200)
-    summary = run_mission(load_mission(tmp_path / "m.yaml"), load_robot("field"), opts)
+    summary = lockstep(tmp_path, tmp_path / "m.yaml", scenario=tmp_path / "s.yaml", seed=3, snapshots=bus,
+                       operator_inputs=inputs, observer=observer if actions else None, max_sim_s=200)
     return summary, seen
 
 

@@ -1,15 +1,14 @@
 import pytest
+
 """The frame-level check of all wheels or none: it judges the frames the simulated controllers
 received against their true CiA 402 states, and it catches a drive whose gate is broken."""
 from pathlib import Path
 
+from runs import DEMO_SHORT, lockstep
+
 from missionbot.config.robot import load_robot
 from missionbot.drivers import canopen_drive
 from missionbot.drivers.gen4_node import DriveNode
-from missionbot.config.mission import load_mission
-from missionbot.wiring.run import RunOptions, run_mission
-from missionbot.config.scenario import load_scenario
-from missionbot.sim.pad import load_pad_script
 from missionbot.trials import frame_check
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -17,11 +16,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _run(tmp_path, name):
     robot = load_robot()
-    scenario = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
     observer = frame_check.observer(robot)
-    summary = run_mission(load_mission(ROOT / "missions/demo.yaml"), robot, RunOptions(
-        db=str(tmp_path / "j.db"), scenario=scenario, pad_script=load_pad_script(scenario.pad, robot.pad),
-        observer=observer, max_sim_s=200.0, record=False))
+    summary = lockstep(tmp_path, DEMO_SHORT, robot, ROOT / "scenarios" / f"{name}.yaml", observer=observer,
+                       max_sim_s=200.0)
     return summary, observer.check
 
 

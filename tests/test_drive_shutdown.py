@@ -1,4 +1,5 @@
 import pytest
+
 """A clean stop whatever happens meanwhile: a signal before the loop starts, a second Ctrl-C
 during the disarm, a dead controller (skipped, while the master heartbeat goes on for the other)."""
 import os
@@ -7,13 +8,13 @@ import sqlite3
 import time
 from pathlib import Path
 
-from missionbot.runtime.clock import WallClock
+from runs import lockstep
+
 from missionbot.config.robot import load_robot
 from missionbot.drivers.can_link import CanLink
 from missionbot.drivers.canopen_drive import CanopenDrive
 from missionbot.messages import Side
-from missionbot.config.mission import load_mission
-from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.runtime.clock import WallClock
 from missionbot.runtime.loop import Runtime
 from missionbot.sim.hw import SimHardware
 
@@ -21,8 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _run(tmp_path, observer=None):
-    return run_mission(load_mission(ROOT / "missions/demo.yaml"), load_robot(), RunOptions(
-        db=str(tmp_path / "j.db"), record=False, max_sim_s=200.0, observer=observer))
+    return lockstep(tmp_path, observer=observer, max_sim_s=200.0)
 
 
 @pytest.mark.sim

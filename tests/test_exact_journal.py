@@ -2,13 +2,12 @@
 completed measurement per plot; a pause followed by a restart continues at the first unfinished
 task; a resumed run's summary carries what the earlier run did."""
 import pytest
+from runs import lockstep
 
-from missionbot.config.robot import load_robot
 from missionbot.config.mission import load_mission
 from missionbot.record.journal import Journal
-from missionbot.wiring.controls import RunControls
-from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.sim.pad import PadStep
+from missionbot.wiring.controls import RunControls
 
 pytestmark = pytest.mark.sim
 
@@ -31,8 +30,7 @@ def _mission(tmp_path):
 
 
 def _run(tmp_path, **options):
-    return run_mission(_mission(tmp_path), load_robot(), RunOptions(db=str(tmp_path / "j.db"), record=False,
-                                                                    max_sim_s=400, **options))
+    return lockstep(tmp_path, _mission(tmp_path), max_sim_s=400, **options)
 
 
 def _completed(tmp_path):

@@ -3,18 +3,18 @@ end on the simulated robot: override and resume, heartbeat loss, GPS hold, pad l
 from pathlib import Path
 
 import pytest
+from runs import DEMO, DEMO_SHORT, lockstep
 
+from missionbot.config.mission import load_mission
+from missionbot.config.scenario import FaultSpec, Scenario
 from missionbot.fsm import mission as m
 from missionbot.fsm import modes
-from missionbot.config.mission import load_mission
-from missionbot.record.journal import Journal
-from missionbot.wiring.run import RunOptions, run_mission
-from missionbot.config.scenario import FaultSpec, Scenario
 from missionbot.messages import Side
+from missionbot.record.journal import Journal
 from missionbot.sim.pad import PadStep
+from missionbot.wiring.run import RunOptions, run_mission
 
 ROOT = Path(__file__).resolve().parent.parent
-DEMO = ROOT / "missions" / "demo.yaml"
 
 
 def _pairs(transitions):
@@ -56,10 +56,8 @@ def test_mission_refuses_what_the_table_lacks():
     assert all("_" not in s for s in m.STATES)  # transitions would nest an underscored name
 
 
-def run(tmp_path, mission=DEMO, scenario=None, pad=None, observer=None, **kw):
-    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=scenario, pad_script=pad, observer=observer,
-                      max_sim_s=kw.pop("max_sim_s", 300.0), **kw)
-    return run_mission(load_mission(mission), load_robot(), opts)
+def run(tmp_path, mission=DEMO_SHORT, scenario=None, pad=None, observer=None, **kw):
+    return lockstep(tmp_path, mission, scenario=scenario, pad=pad, observer=observer, **kw)
 
 
 def load_robot():
@@ -98,10 +96,10 @@ def test_override_mid_measurement_raises_the_chamber_first_and_redoes(tmp_path):
 
     pad = [PadStep(at_s=20.0, press="b"), PadStep(at_s=20.5, hold=["lb"], left_y=0.5, duration_s=8.0),
            PadStep(at_s=30.0, press="a")]
-    summary = run(tmp_path, pad=pad, observer=observer)
+    summary = run(tmp_path, DEMO, pad=pad, observer=observer)  # the override lands 4 s into plot-1's 60 s
     assert summary["outcome"] == "completed"
     assert seen["manual_moved"] and not seen["moved_with_chamber_down"]
-    journal = Journal(tmp_path / "journal.db")
+    journal = Journal(tmp_path / "j.db")
     plot1 = [r for r in journal.measurements("demo") if r["waypoint_id"] == "plot-1"]
     assert [r["status"] for r in plot1] == ["interrupted", "completed"]
     assert 0 < plot1[0]["measured_s"] < 60 and plot1[1]["measured_s"] == pytest.approx(60.0, abs=0.06)
@@ -209,12 +207,12 @@ def test_a_controller_lost_while_lowering_pauses_and_resumes(tmp_path):
 def test_resume_after_a_crash_at_the_very_end_finishes_cleanly(tmp_path):
     from missionbot.record.journal import Progress
 
-    journal = Journal(tmp_path / "journal.db")
+    journal = Journal(tmp_path / "j.db")
     journal.save_progress(Progress("demo", 1, 2, None, "Done", 0, 0, "up"))  # killed before clearing
     journal.close()
     summary = run(tmp_path, resume=True)
     assert summary["outcome"] == "completed" and summary["mission_state"] == "Done"
-    assert Journal(tmp_path / "journal.db").load_progress("demo") is None
+    assert Journal(tmp_path / "j.db").load_progress("demo") is None
 
 
 @pytest.mark.sim

@@ -6,17 +6,18 @@ import math
 from pathlib import Path
 
 import pytest
+from runs import DEMO, DEMO_SHORT, lockstep
 
-from missionbot.drivers import gen4_objects as g4
 from missionbot.cli.main import main
-from missionbot.config.robot import load_robot
-from missionbot.messages import Side
 from missionbot.config.mission import load_mission
-from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.config.robot import load_robot
 from missionbot.config.scenario import load_scenario
+from missionbot.config.yamlsource import ConfigError
+from missionbot.drivers import gen4_objects as g4
+from missionbot.messages import Side
 from missionbot.sim.pad import load_pad_script
 from missionbot.trials import frame_check
-from missionbot.config.yamlsource import ConfigError
+from missionbot.wiring.run import RunOptions, run_mission
 
 pytestmark = pytest.mark.sim
 
@@ -24,14 +25,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 
 
-def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0, mission=ROOT / "missions" / "demo.yaml"):
+def run_scenario(tmp_path, name, observer=None, max_sim_s=200.0, mission=DEMO_SHORT):
+    """The demo with short measurements, unless a test needs the measurement itself (mission=DEMO)."""
     robot = load_robot()
-    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
     checked = frame_check.observer(robot, then=observer)  # all wheels or none, at the frames received
-    opts = RunOptions(db=str(tmp_path / "journal.db"), scenario=scenario,
-                      pad_script=load_pad_script(scenario.pad, robot.pad) if scenario.pad else None,
-                      observer=checked, max_sim_s=max_sim_s, record=False)
-    summary = run_mission(load_mission(mission), robot, opts)
+    summary = lockstep(tmp_path, mission, robot, SCENARIOS / f"{name}.yaml", observer=checked, max_sim_s=max_sim_s)
     assert checked.check.violations == [], checked.check.violations
     return summary
 
@@ -276,7 +274,7 @@ def test_gps_step_lasting(tmp_path):
 
 
 def test_gps_step_measuring(tmp_path):
-    summary = run_scenario(tmp_path, "gps-step-measuring", max_sim_s=400.0)
+    summary = run_scenario(tmp_path, "gps-step-measuring", max_sim_s=400.0, mission=DEMO)  # the step lands mid-measurement
     nothing_lost(summary)
     plot1 = summary["waypoints"][0]
     assert "gps_inconsistent" in plot1["flags"] and plot1["park_error_true_m"] <= 0.05  # measured where it is

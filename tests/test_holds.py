@@ -6,14 +6,13 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+from runs import DEMO, DEMO_SHORT, lockstep
 
-from missionbot.config.mission import load_mission
 from missionbot.config.robot import LocalisationConfig, load_robot
 from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
 from missionbot.executive.holds import Resolution
 from missionbot.record.journal import Journal
 from missionbot.sim.pad import PadStep
-from missionbot.wiring.run import RunOptions, run_mission
 
 pytestmark = pytest.mark.sim
 
@@ -21,23 +20,21 @@ ROOT = Path(__file__).resolve().parent.parent
 STEP = FaultSpec(at_s=5.0, kind="gps_jump", dx_m=0.0, dy_m=1.2)  # stays: a moved base station
 
 
-def _run(tmp_path, faults, pad=None, **localisation):
+def _run(tmp_path, faults, pad=None, mission=DEMO_SHORT, **localisation):
     robot = dataclasses.replace(load_robot(), localisation=LocalisationConfig(**localisation))
     seen = {}
 
     def observe(snapshot, truth):
         seen["truth"] = truth  # the last: after the run
 
-    summary = run_mission(load_mission(ROOT / "missions" / "demo.yaml"), robot,
-                          RunOptions(db=str(tmp_path / "j.db"), record=False, max_sim_s=300,
-                                     scenario=Scenario(gps=GpsSpec(model="rtk_fixed"), faults=faults),
-                                     pad_script=pad, observer=observe))
+    summary = lockstep(tmp_path, mission, robot, Scenario(gps=GpsSpec(model="rtk_fixed"), faults=faults), pad,
+                       observer=observe)
     return summary, seen
 
 
 def test_a_lasting_step_is_accepted_at_the_deadline_and_the_plots_measured_since_are_flagged(tmp_path):
     measuring = FaultSpec(at_s=30.0, kind="gps_jump", dx_m=-1.0, dy_m=0.5)  # while plot-1 is measured
-    summary, seen = _run(tmp_path, [measuring], inconsistent_hold_s=20.0)
+    summary, seen = _run(tmp_path, [measuring], mission=DEMO, inconsistent_hold_s=20.0)
     assert summary["outcome"] == "completed"
     hold = next(h for h in summary["holds"] if h["kind"] == "localisation_inconsistent")
     assert hold["resolution"] == Resolution.GPS_ACCEPTED_AT_DEADLINE.value

@@ -2,14 +2,12 @@
 at the lowering of the second; a crashed measurement is closed with an end time; a pause during
 a measurement is one commit; the operator's GPS shift is still on the plots after a restart."""
 import pytest
+from runs import lockstep
 
-from missionbot.config.robot import load_robot
-from missionbot.config.mission import load_mission
-from missionbot.record.journal import Journal
-from missionbot.wiring.controls import RunControls
-from missionbot.wiring.run import RunOptions, run_mission
 from missionbot.config.scenario import FaultSpec, GpsSpec, Scenario
+from missionbot.record.journal import Journal
 from missionbot.sim.pad import PadStep
+from missionbot.wiring.controls import RunControls
 
 pytestmark = pytest.mark.sim
 
@@ -29,8 +27,7 @@ class Killed(BaseException):
 def _run(tmp_path, **options):
     path = tmp_path / "slips.yaml"
     path.write_text(TWO)
-    return run_mission(load_mission(path), load_robot(), RunOptions(db=str(tmp_path / "j.db"), record=False,
-                                                                    max_sim_s=400, **options))
+    return lockstep(tmp_path, path, max_sim_s=400, **options)
 
 
 def _rows(tmp_path):
