@@ -117,6 +117,18 @@ class CanConfig:
     enable_timeout_s: float = 1.0  # commanded toward Operation Enabled this long without it: a fault (precharge)
     tpdo_periods_ms: list[int] = field(default_factory=lambda: [25, 100, 100])  # TPDO1 (feedback), 2, 3
     rpdo_timeout_scheme: int = 2  # 0x5902: 0 none, 2 inhibit drive after 500 ms without an RPDO
+    command_echo: bool = True  # TPDO4 maps the received command back; a mismatch is a fault
+    command_echo_period_ms: int = 25  # TPDO4's event timer (it is also sent when the command changes)
+    # the controllers' own limits, written at bring-up (0x6080, 0x6083, 0x6084): the fastest
+    # wheel the program commands times the margin, reached from standstill in no less than
+    # controller_ramp_s (the program's own commands step by up to 0.3 m/s in one tick — a leg
+    # starting at its minimum speed — so a tighter ramp would change the runs it means)
+    controller_limits: bool = True
+    controller_speed_margin: float = 1.2
+    controller_ramp_s: float = 0.1
+    controller_decel_rpm_s: int = 60000  # stops are not ramped by the controller (its current limit bounds them)
+    sdo_retries: int = 3  # bring-up: an SDO that times out is tried again this many times...
+    sdo_retry_backoff_s: float = 0.05  # ...after this pause, doubled each time
 
     def validate(self):
         from missionbot.config.can_timing import check_can_timing  # the cross-checks live beside their reasons
@@ -137,6 +149,14 @@ class CanConfig:
             return "heartbeat_consumer_ms", "must exceed node_heartbeat_ms"
         if self.controller_consumer_ms <= self.master_heartbeat_ms:
             return "controller_consumer_ms", "must exceed master_heartbeat_ms"
+        if not 5 <= self.command_echo_period_ms <= 1000:
+            return "command_echo_period_ms", "must be within 5..1000 ms"
+        if self.controller_speed_margin < 1.0:
+            return "controller_speed_margin", "must be at least 1 (a limit below the commands would bind)"
+        if not 0.0 < self.controller_ramp_s <= 5.0:
+            return "controller_ramp_s", "must be within 0..5 s"
+        if not 0 <= self.sdo_retries <= 10 or self.sdo_retry_backoff_s < 0:
+            return "sdo_retries", "within 0..10, with a backoff that is not negative"
         return None
 
     def node(self, side: Side) -> NodeConfig:

@@ -51,8 +51,9 @@ class CanopenDrive:
         self.cfg = robot.can
         self.network = canopen.Network(link)
         self.nodes = {side: DriveNode(self.network, side, self.cfg.node(side), self.cfg, str(robot.eds_path),
-                                      robot.geometry) for side in sides}
+                                      robot.geometry, robot.limits) for side in sides}
         self._malformed_reported: dict[int, float] = {}
+        self._doubts_counted: dict[str, int] = {}
         self.notes: list[str] = []  # what bring-up found and did (a fault reset), for the run summary
         self.command = DriveCommand.stop()
         self.enable = False
@@ -65,8 +66,10 @@ class CanopenDrive:
         self.rpm_override: dict[Side, float] | None = None  # commissioning: motor rpm per node
         self.outputs: dict[Side, dict[int, bool]] = {side: {} for side in Side}  # contactor outputs 2, 3
         self.recovery = NodeRecovery(self)
-        if not link.threaded:  # lockstep: a simulated reply is there at once, or never (no wall-clock wait)
-            for node in self.nodes.values():
+        for node in self.nodes.values():
+            if link.threaded:
+                node.retry_wait = time.sleep  # a bring-up's SDO retry waits (on a worker during a recovery)
+            else:  # lockstep: a simulated reply is there at once, or never (no wall-clock wait)
                 node.node.sdo.RESPONSE_TIMEOUT = LOCKSTEP_SDO_TIMEOUT_S
         link.on_error = self._on_link_error
         link.dispatch_now = self._sdo_reply_now  # a recovery's SDO replies reach its worker at once
@@ -128,9 +131,7 @@ class CanopenDrive:
                 self.send_nmt(NMT_START, node.cfg.node_id)
         started = self.link.now()  # the watchdog counts from here, not from the start of a slow bring-up
         for node in self.nodes.values():
-            node.last_heartbeat = max(node.last_heartbeat or started, started)
-            node.last_feedback = started
-            node.watching = True
+            node.start_watching(started)
         self._next_heartbeat = now
         logger.info("drive up: %s", ", ".join(f"{n.name}={n.cfg.node_id}" for n in self.nodes.values()))
 
@@ -139,10 +140,10 @@ class CanopenDrive:
         heartbeat consumer tripped) gets a fault reset, and the run is told."""
         try:
             node.configure()
-            state = cia402.decode_statusword(node.sdo_read(g4.STATUSWORD, 0))
+            state = cia402.decode_statusword(node.sdo_read(g4.STATUSWORD, 0, retry=True))
             if state in (cia402.FAULT, cia402.FAULT_REACTION):
-                node.sdo_write(g4.CONTROLWORD, 0, 0)
-                node.sdo_write(g4.CONTROLWORD, 0, cia402.CONTROLWORD["fault_reset"])
+                node.sdo_write(g4.CONTROLWORD, 0, 0, retry=True)
+                node.sdo_write(g4.CONTROLWORD, 0, cia402.CONTROLWORD["fault_reset"], retry=True)
                 note = f"{node.name} (node {node.cfg.node_id}) was in Fault at bring-up (an earlier run ended " \
                        f"without a clean stop?): fault reset"
                 logger.warning(note)
@@ -276,6 +277,7 @@ class CanopenDrive:
             if node.malformed:
                 self.link.counters.malformed += node.malformed
                 node.malformed = 0
+            self._count_doubts(node)
             if not receiver_failing:  # nothing can be heard: the link tells it (can_rx_dead), not each node
                 node.check_watchdog(now)
             for fault in node.faults:
@@ -283,7 +285,9 @@ class CanopenDrive:
             node.faults.clear()
         healthy = self.healthy
         enable = self.enable and healthy
-        motion = enable and self.all_enabled  # the nodes enable together; none moves before all can
+        # the nodes enable together; none moves before all can, nor while one frame says a node
+        # changed and the next has not yet confirmed it (zero for that moment, nothing latched)
+        motion = enable and self.all_enabled and not any(node.suspect for node in self.nodes.values())
         command = saturate(self.command, self.robot.geometry, self.robot.limits) if motion else DriveCommand.stop()
         if self.enable and not healthy:
             self.zero_forced_ticks += 1
@@ -309,6 +313,17 @@ class CanopenDrive:
         for node in self.nodes.values():
             node.rearm()
         self.recovery.step(now)  # a node being brought back: after this tick's frames went out
+
+    def _count_doubts(self, node: DriveNode) -> None:
+        """Single frames the next contradicted, and echoes of commands never sent, as error types."""
+        counters = self.link.counters
+        for what, total in (("unconfirmed change", node.unconfirmed), ("command echo mismatch", node.echo.mismatches)):
+            key = f"{what} {node.name}"
+            new = total - self._doubts_counted.get(key, 0)
+            if new > 0:
+                self._doubts_counted[key] = total
+                counters.errors += new
+                counters.by_type[what] = counters.by_type.get(what, 0) + new
 
     def set_output(self, side: Side, output: int, on: bool) -> None:
         if output == 1:

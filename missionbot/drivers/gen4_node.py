@@ -8,18 +8,26 @@ from __future__ import annotations
 import functools
 import logging
 import threading
+from typing import Callable, TypeVar
 
 import canopen
 
 from missionbot.drivers import gen4_objects as g4
-from missionbot.config.robot import CanConfig, Geometry, NodeConfig
+from missionbot.config.robot import CanConfig, Geometry, Limits, NodeConfig
 from missionbot.fsm import cia402, nmt
-from missionbot.drivers.kinematics import motor_rpm_to_wheel_speed
+from missionbot.drivers.kinematics import motor_rpm_to_wheel_speed, wheel_speed_to_motor_rpm
 from missionbot.messages import EmcyReport, Fault, FaultKind, PowerReading, Side, WheelFeedback
 from missionbot.drivers.emcy import decode_emcy
 from missionbot.drivers.pdo_layout import pdo_layout
+from missionbot.drivers.frame_vote import Vote
+from missionbot.drivers.command_echo import CommandEcho
 
 logger = logging.getLogger(__name__)
+
+# heartbeat byte (CiA 301) → the NMT state it reports; a boot-up leaves the node pre-operational
+_HEARTBEAT_STATE = {0x00: nmt.PRE_OPERATIONAL, 0x7F: nmt.PRE_OPERATIONAL, 0x05: nmt.OPERATIONAL, 0x04: nmt.STOPPED}
+STATUS_FAULT_BIT = 0x0008
+R = TypeVar("R")
 
 _POWER_SCALE = {
     (g4.MOTOR_CURRENTS, g4.IQ_SUB): g4.CURRENT_SCALE, (g4.MOTOR_CURRENTS, g4.ID_SUB): g4.CURRENT_SCALE,
@@ -34,12 +42,13 @@ class BringUpError(RuntimeError):
 
 class DriveNode:
     def __init__(self, network: canopen.Network, side: Side, node_cfg: NodeConfig, can_cfg: CanConfig,
-                 eds_path: str, geometry: Geometry):
+                 eds_path: str, geometry: Geometry, limits: Limits | None = None):
         self.side = side
         self.name = side.value
         self.cfg = node_cfg
         self.can_cfg = can_cfg
         self.geometry = geometry
+        self.limits = limits  # with them, bring-up writes the controller's own speed and ramp limits
         self.node = canopen.RemoteNode(node_cfg.node_id, g4.object_dictionary(eds_path, node_cfg.node_id))
         self.node.sdo.RESPONSE_TIMEOUT = can_cfg.sdo_timeout_s
         network.add_node(self.node)
@@ -73,13 +82,30 @@ class DriveNode:
         self._command_layout = None  # RPDO1 and RPDO2 as one struct each, once configured
         self._outputs_layout = None
         self.has_outputs = False
+        # act on a changed NMT state, CiA 402 state or EMCY only when two consecutive frames agree
+        self.nmt_vote = Vote(f"{self.name} NMT state")
+        self._pending_boot = False
+        self.power_vote = Vote(f"{self.name} CiA 402 state")
+        self._pending_emcy: EmcyReport | None = None
+        self._status_fault: bool | None = None  # the fault bit of the last statusword heard
+        self.emcy_unconfirmed = 0
+        self.echo = CommandEcho(self.name)
+        self.has_echo = False
+        self.sdo_retried = 0  # bring-up SDO exchanges that timed out and were tried again
+        self.retry_wait: Callable[[float], None] = lambda _s: None  # time.sleep on a real adapter
+        self._echo_key = None  # the TPDO carrying the echo: its (index, sub) of the target velocity
 
     # -- receive callbacks (run while the drive pumps the bus, so self.now is the loop time) --
     def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
-        if not data:
-            return  # malformed: ignored (the watchdog sees the silence)
+        if len(data) != 1 or data[0] not in _HEARTBEAT_STATE:
+            self.malformed += 1  # not a heartbeat as CiA 301 has it: ignored (the watchdog sees the silence)
+            return
         arrived = timestamp or self.now
         self.last_heartbeat = arrived  # when it arrived
+        if self.watching:
+            self._heartbeat_watched(data[0], arrived)
+            return
+        self.nmt_vote.clear()
         if data[0] == 0x00:
             if arrived >= self.reset_sent_at:
                 self.booted.set()
@@ -92,6 +118,39 @@ class DriveNode:
             self._fault(FaultKind.NMT_STATE, f"NMT state {self.nmt.state}")
             self.needs_configure = True
 
+    def _heartbeat_watched(self, state_byte: int, arrived: float) -> None:
+        """Running: the state we started it in is believed at once (the frame agrees with our own
+        NMT start); any other needs the next heartbeat to agree (a boot-up counts as pre-operational)."""
+        state = _HEARTBEAT_STATE[state_byte]
+        boot = state_byte == 0x00
+        # a heartbeat sent before our NMT start reached it says nothing; a boot-up always does,
+        # and so does the heartbeat that follows it
+        stale = arrived <= self.started_at and not (boot or self._pending_boot)
+        if state == nmt.OPERATIONAL or stale:
+            if self.nmt_vote.suspect:
+                self.nmt_vote.offer(state, state)  # contradicted: counted and dropped
+            self._pending_boot = False
+            if state == nmt.OPERATIONAL:
+                self.nmt.heard(state_byte)
+            return
+        # a boot-up is news whatever state we believed (it may be the pre-operational we started from)
+        believed = None if boot or self._pending_boot else self.nmt.state
+        if not self.nmt_vote.offer(state, believed):
+            self._pending_boot = boot if self.nmt_vote.suspect else False
+            return
+        booted, self._pending_boot = self._pending_boot or boot, False
+        if booted:
+            if arrived >= self.reset_sent_at:
+                self.booted.set()
+            self._fault(FaultKind.NMT_STATE, "controller rebooted (boot-up seen while running)")
+            self.needs_configure = True
+            self.nmt.heard(0x00)
+        else:
+            self.nmt.heard(state_byte)
+        if self.nmt.state != nmt.OPERATIONAL:
+            self._fault(FaultKind.NMT_STATE, f"NMT state {self.nmt.state}")
+            self.needs_configure = True
+
     def _on_sdo_reply(self, can_id: int, data: bytes, timestamp: float) -> None:
         if not self.sdo_lock.locked():  # nobody asked: canopen drops it at the next request
             self.unsolicited_sdo += 1
@@ -99,6 +158,16 @@ class DriveNode:
 
     def _on_emcy(self, error) -> None:
         report = decode_emcy(self.cfg.node_id, error, self.now)
+        if self.watching and self._status_fault is not None and self._status_fault == report.is_reset:
+            # the last statusword does not agree (a fault without its bit, a reset with it): wait for the next
+            if self._pending_emcy is not None:
+                self.emcy_unconfirmed += 1
+            self._pending_emcy = report
+            return
+        self._accept_emcy(report)
+
+    def _accept_emcy(self, report: EmcyReport) -> None:
+        self._pending_emcy = None
         self.emcys.append(report)
         del self.emcys[:-50]
         if report.is_reset:
@@ -112,7 +181,7 @@ class DriveNode:
     def _on_tpdo(self, layout, pdo_map) -> None:
         if layout is None:  # decode_raw directly: Variable.raw logs and formats on every read
             values = {(var.index, var.subindex): var.od.decode_raw(var.data) for var in pdo_map}
-        elif len(pdo_map.data) < layout.packer.size:
+        elif len(pdo_map.data) != layout.packer.size:  # longer than mapped is as wrong as shorter
             self.malformed += 1
             if self.malformed == 1 or self.malformed % 1000 == 0:
                 logger.warning("%s: %s frame of %d bytes, %d mapped: ignored (%d so far)", self.name, pdo_map.name,
@@ -128,8 +197,10 @@ class DriveNode:
                 self.side, arrived, rpm,
                 motor_rpm_to_wheel_speed(rpm, self.geometry, self.cfg.motor_direction), statusword)
             self.last_feedback = arrived
+            if (g4.STATUSWORD, 0) in values:
+                self._statusword_heard(statusword)
             observed = cia402.decode_statusword(statusword)
-            if observed is not None:
+            if observed is not None and self.power_vote.offer(observed, self.power.state):
                 before = self.power.state
                 self.power.follow(observed)
                 if self.watching and observed in (cia402.FAULT, cia402.FAULT_REACTION):
@@ -137,6 +208,12 @@ class DriveNode:
                 elif self.watching and before == cia402.ENABLED and observed != cia402.ENABLED \
                         and self.wants_enabled:
                     self._fault(FaultKind.DRIVE_STATE, f"left Operation Enabled without an EMCY (now {observed})")
+        if self._echo_key in values and self.watching:
+            wrong = self.echo.heard(values[self._echo_key], values.get((g4.CONTROLWORD, 0), 0))
+            if wrong is not None:
+                sent = ", ".join(f"0x{cw:04X}/{rpm}" for cw, rpm in self.echo.sent)
+                self._fault(FaultKind.COMMAND, f"controller acts on controlword 0x{wrong[0]:04X}, target {wrong[1]} rpm: "
+                                               f"not a command sent (last sent {sent})")
         if any(key in values for key in _POWER_SCALE):
             self._power_values.update(values)
             v = {key: self._power_values.get(key, 0) * scale for key, scale in _POWER_SCALE.items()}
@@ -144,6 +221,42 @@ class DriveNode:
                 self.side, self.now, v[(g4.MOTOR_CURRENTS, g4.IQ_SUB)], v[(g4.MOTOR_CURRENTS, g4.ID_SUB)],
                 v[(g4.BATTERY, g4.BATTERY_CURRENT_SUB)], v[(g4.BATTERY, g4.CAPACITOR_VOLTAGE_SUB)],
                 v[(g4.BATTERY, g4.HEATSINK_SUB)], v[(g4.BATTERY, g4.BATTERY_VOLTAGE_SUB)])
+
+    def _statusword_heard(self, statusword: int) -> None:
+        self._status_fault = bool(statusword & STATUS_FAULT_BIT)
+        pending = self._pending_emcy
+        if pending is not None:
+            if self._status_fault != pending.is_reset:
+                self._accept_emcy(pending)
+            else:
+                self._pending_emcy = None
+                self.emcy_unconfirmed += 1
+                logger.info("%s: EMCY %s not confirmed by the statusword: ignored", self.name, pending.text)
+
+    @property
+    def suspect(self) -> bool:
+        """A single heartbeat or EMCY reported a change the next frame has not yet confirmed. A
+        pending CiA 402 state is not: the Gen4 (as simulated) sends TPDO1 at once on a change, so
+        the periodic frame that was the first to tell confirms it, and the reaction comes when
+        it did before the two-frame rule."""
+        return self.nmt_vote.suspect or self._pending_emcy is not None
+
+    @property
+    def unconfirmed(self) -> int:
+        """Heartbeats and EMCYs the next frame contradicted. CiA 402 readings are not counted here:
+        a real transient (Fault, reset, a new fault reaction, Fault again within one TPDO period)
+        also shows in one frame only (``power_vote.unconfirmed`` has them)."""
+        return self.nmt_vote.unconfirmed + self.emcy_unconfirmed
+
+    def start_watching(self, started: float) -> None:
+        """Configured and started: the watchdog counts from ``started``; nothing pending from before."""
+        self.last_heartbeat = max(self.last_heartbeat or started, started)
+        self.last_feedback = started
+        self.nmt_vote.clear()
+        self.power_vote.clear()
+        self._pending_emcy, self._status_fault, self._pending_boot = None, None, False
+        self.echo.restart()
+        self.watching = True
 
     def _fault(self, kind: FaultKind, text: str) -> None:
         if kind in self._raised:
@@ -157,26 +270,47 @@ class DriveNode:
         obj = self.node.sdo[index]
         return obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]  # a VAR, or a record's entry
 
-    def sdo_write(self, index: int, sub: int, value: int) -> None:
-        with self.sdo_lock:
+    def sdo_write(self, index: int, sub: int, value: int, retry: bool = False) -> None:
+        def write() -> None:
             self._sdo_variable(index, sub).raw = value
+        self._sdo(f"write 0x{index:04X}:{sub}", write, retry)
 
-    def sdo_read(self, index: int, sub: int = 0):
-        with self.sdo_lock:
-            return self._sdo_variable(index, sub).raw
+    def sdo_read(self, index: int, sub: int = 0, retry: bool = False):
+        return self._sdo(f"read 0x{index:04X}:{sub}", lambda: self._sdo_variable(index, sub).raw, retry)
+
+    def _sdo(self, what: str, exchange: Callable[[], R], retry: bool) -> R:
+        """One SDO exchange under the node's lock; with ``retry`` (bring-up), a timeout is tried
+        again ``sdo_retries`` times after a doubling pause (a lost frame, a busy bus, a controller
+        still starting). An abort is the controller's answer and is never retried."""
+        tries = 1 + (self.can_cfg.sdo_retries if retry else 0)
+        pause = self.can_cfg.sdo_retry_backoff_s
+        for attempt in range(1, tries + 1):
+            try:
+                with self.sdo_lock:
+                    return exchange()
+            except canopen.SdoCommunicationError as exc:
+                if attempt == tries:
+                    raise
+                self.sdo_retried += 1
+                logger.warning("%s: SDO %s: %s: again in %.0f ms (%d of %d)", self.name, what, exc, pause * 1000,
+                               attempt + 1, tries)
+                self.retry_wait(pause)
+                pause *= 2
+        raise AssertionError("unreachable")
 
     def configure(self) -> None:
         c = self.can_cfg
-        self.sdo_write(g4.HEARTBEAT_PRODUCER, 0, c.node_heartbeat_ms)
-        self.sdo_write(g4.HEARTBEAT_CONSUMER, 1, (c.master_node_id << 16) | c.controller_consumer_ms)
-        self.sdo_write(g4.MODES_OF_OPERATION, 0, g4.VELOCITY_MODE)
-        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, c.rpdo_timeout_scheme)
-        with self.sdo_lock:
-            if c.pdo_mapping == "write":
-                self._write_mapping()
-            else:
-                self.node.rpdo.read()
-                self.node.tpdo.read()
+        self.sdo_write(g4.HEARTBEAT_PRODUCER, 0, c.node_heartbeat_ms, retry=True)
+        self.sdo_write(g4.HEARTBEAT_CONSUMER, 1, (c.master_node_id << 16) | c.controller_consumer_ms, retry=True)
+        self.sdo_write(g4.MODES_OF_OPERATION, 0, g4.VELOCITY_MODE, retry=True)
+        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, c.rpdo_timeout_scheme, retry=True)
+        if c.controller_limits and self.limits is not None:
+            for index, value in self.controller_limits().items():
+                self.sdo_write(index, 0, value, retry=True)
+        if c.pdo_mapping == "write":  # the whole mapping again after a timeout: clear, map, save is idempotent
+            self._sdo("PDO mapping", self._write_mapping, retry=True)
+        else:
+            self._sdo("PDO mapping read", lambda: (self.node.rpdo.read(), self.node.tpdo.read()), retry=True)
         self._check_mapping()
         for pdo_map in self.node.tpdo.map.values():
             pdo_map.callbacks.clear()  # configured again after a reboot: one decode per frame, not one more each time
@@ -186,10 +320,30 @@ class DriveNode:
         outputs = self.node.rpdo[2]
         self.has_outputs = outputs.enabled and [(v.index, v.subindex) for v in outputs] == g4.RPDO2_MAP
         self._outputs_layout = pdo_layout(outputs) if self.has_outputs else None
+        echoed = [m for m in self.node.tpdo.map.values()
+                  if m.enabled and [(v.index, v.subindex) for v in m] == g4.TPDO4_MAP]
+        self.has_echo = self.can_cfg.command_echo and bool(echoed)
+        self._echo_key = (g4.TARGET_VELOCITY, 0) if self.has_echo else None
+        if self.can_cfg.command_echo and not self.has_echo:
+            logger.warning("%s: no TPDO echoes the command (0x60FF, 0x6040): what arrives is not checked", self.name)
+
+    def controller_limits(self) -> dict[int, int]:
+        """0x6080 max motor speed (rpm): the fastest wheel the program commands times the robot
+        file's margin; 0x6083 profile acceleration (rpm/s): that speed from standstill in
+        ``controller_ramp_s``; 0x6084 profile deceleration set high: a stop is never ramped by
+        the controller, only bounded by its current limit. Units as CiA 402 velocity mode has
+        them on the Gen4 (rpm, rpm/s): confirm against the real unit's EDS and on the bench."""
+        c = self.can_cfg
+        speed = abs(wheel_speed_to_motor_rpm(self.limits.max_speed_mps, self.geometry, 1)) * c.controller_speed_margin
+        return {g4.MAX_MOTOR_SPEED: int(round(speed)),
+                g4.PROFILE_ACCELERATION: int(round(speed / c.controller_ramp_s)),
+                g4.PROFILE_DECELERATION: int(c.controller_decel_rpm_s)}
 
     def _write_mapping(self) -> None:
-        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, g4.RPDO2_MAP]),
-                             (self.node.tpdo, [g4.TPDO1_MAP, g4.TPDO2_MAP, g4.TPDO3_MAP])):
+        tpdos = [g4.TPDO1_MAP, g4.TPDO2_MAP, g4.TPDO3_MAP]
+        if self.can_cfg.command_echo and 4 in self.node.tpdo.map:
+            tpdos.append(g4.TPDO4_MAP)
+        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, g4.RPDO2_MAP]), (self.node.tpdo, tpdos)):
             pdos.read()
             for number, entries in enumerate(layout, start=1):
                 pdo_map = pdos[number]
@@ -198,7 +352,9 @@ class DriveNode:
                     pdo_map.add_variable(index, sub)
                 pdo_map.trans_type = 255
                 pdo_map.enabled = bool(entries)
-                if pdos is self.node.tpdo and entries:
+                if pdos is self.node.tpdo and entries and entries is g4.TPDO4_MAP:
+                    pdo_map.event_timer = self.can_cfg.command_echo_period_ms
+                elif pdos is self.node.tpdo and entries:
                     periods = self.can_cfg.tpdo_periods_ms  # TPDO1 feedback, then power (robot config can:)
                     pdo_map.event_timer = periods[min(number, len(periods)) - 1]
             pdos.save()
@@ -284,6 +440,7 @@ class DriveNode:
         if len(rpdo.map) != len(g4.RPDO1_MAP):
             return  # not configured (bring-up did not finish): nothing to send it with
         self._send(rpdo, self._command_layout, [controlword, target_rpm])
+        self.echo.record(controlword, target_rpm)  # sent (a send that raised is not)
 
     @staticmethod
     def _send(rpdo, layout, values: list[int]) -> None:

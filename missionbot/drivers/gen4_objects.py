@@ -24,6 +24,14 @@ RPDO_TIMEOUT_S = 0.5
 CONTACTOR_OUTPUTS = 0x6C11  # subs 1..3; 1 is the line contactor
 LINE_CONTACTOR_OUTPUT = 1
 CONTACTOR_ON = 0x7FFF
+# CiA 402 limits the controller applies to every target itself (a wild target is clamped and
+# ramped on the unit): 0x6080 max motor speed (U32 rpm), 0x6083 profile acceleration and 0x6084
+# profile deceleration (U32 rpm/s) of profile velocity mode. CiA 402 objects that Sevcon's Gen4
+# documentation lists for slave mode; their units and whether velocity mode applies them must
+# be confirmed against the real unit's EDS and a bench spin before the robot relies on them.
+MAX_MOTOR_SPEED = 0x6080
+PROFILE_ACCELERATION = 0x6083
+PROFILE_DECELERATION = 0x6084
 HEARTBEAT_CONSUMER = 0x1016
 HEARTBEAT_PRODUCER = 0x1017
 IDENTITY = 0x1018
@@ -40,6 +48,10 @@ TPDO1_MAP = [(STATUSWORD, 0), (VELOCITY_ACTUAL, 0)]
 TPDO2_MAP = [(MOTOR_CURRENTS, IQ_SUB), (MOTOR_CURRENTS, ID_SUB), (BATTERY, BATTERY_CURRENT_SUB),
              (BATTERY, CAPACITOR_VOLTAGE_SUB)]
 TPDO3_MAP = [(BATTERY, HEATSINK_SUB), (BATTERY, BATTERY_VOLTAGE_SUB)]
+# the command as the controller received it, mapped back (target velocity, controlword): what
+# arrived is compared with what was sent (a slcan line has no checksum). TPDO4 and the
+# mappability of 0x6040/0x60FF in a TPDO: confirm against the real unit's EDS.
+TPDO4_MAP = [(TARGET_VELOCITY, 0), (CONTROLWORD, 0)]
 
 # CiA 301 emergency error codes used by the Gen4 (and its simulation)
 EMCY_NO_ERROR = 0x0000

@@ -112,7 +112,8 @@ class NodeRecovery:
             node.needs_configure = False
             node.power.machine.set_state(cia402.NOT_READY)
             started = self.drive.link.now()
-            node.last_heartbeat, node.last_feedback, node.watching = started, started, True
+            node.last_heartbeat = started
+            node.start_watching(started)
             return
         self.failed += 1
         rec.reset_at = None

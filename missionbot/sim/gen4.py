@@ -8,6 +8,7 @@ and injectable faults. An independent implementation: nothing of the driver or i
 from __future__ import annotations
 
 import logging
+import math
 import struct
 from dataclasses import dataclass
 from typing import Protocol
@@ -45,6 +46,12 @@ CONSUMER, PRODUCER = 0x1016, 0x1017
 ACCESS_LEVEL, MOTOR_CURRENTS, BATTERY, RPDO_TIMEOUT = 0x5000, 0x4600, 0x5100, 0x5902
 CONTROLWORD, STATUSWORD, MODE, MODE_DISPLAY = 0x6040, 0x6041, 0x6060, 0x6061
 VELOCITY_ACTUAL, TARGET_VELOCITY, OUTPUTS = 0x606C, 0x60FF, 0x6C11
+# CiA 402 limits the device applies to every target (profile velocity): max motor speed (rpm),
+# profile acceleration and deceleration (rpm/s); the real Gen4's units to be confirmed on the unit
+MAX_MOTOR_SPEED, PROFILE_ACCELERATION, PROFILE_DECELERATION = 0x6080, 0x6083, 0x6084
+# a TPDO mapping one of these goes out at once when it changes (event-driven, transmission type
+# 255), besides its event timer: the statusword (as a CiA 402 state change), the command received
+EVENT_OBJECTS = (STATUSWORD, CONTROLWORD, TARGET_VELOCITY)
 OUTPUT_ON = 0x7FFF
 SIXTEENTH = 16.0  # currents and voltages in 1/16 A, 1/16 V
 
@@ -69,6 +76,7 @@ class SimGen4Faults:
     locked_mapping: bool = False  # PDO mapping writes refused (access level too low)
     tpdo_stopped: bool = False  # feedback stops while heartbeats go on
     forced_disabled: bool = False  # an interlock: Switch On Disabled, no EMCY, enable refused
+    sdo_unanswered: int = 0  # the next this many SDO requests get no reply (lost on a busy bus)
 
 
 class _PowerStage:
@@ -134,6 +142,8 @@ class SimGen4:
         self.now = 0.0
         self.last_heartbeat_sent: float | None = None
         self.rpdo_count = 0
+        self.setpoint_rpm = 0.0  # the target after the device's own clamp and ramp
+        self._events: set[int] | None = None  # objects changed while an RPDO is applied: sent after it
 
     def _send(self, can_id: int, data: bytes) -> None:
         if self.silent:
@@ -167,6 +177,8 @@ class SimGen4:
         self._compile_pdos()
         self._send(0x700 + self.node_id, b"\x00")  # boot-up at once: the sim clock stands still meanwhile
         self.nmt_state = NMT_PRE_OPERATIONAL
+        if self.heartbeat_ms and not self.faults.heartbeat_stopped:
+            self._send(0x700 + self.node_id, bytes([self.nmt_state]))  # the first heartbeat right behind it
         self._next_heartbeat = now + self.heartbeat_ms / 1000.0
         if self.power.state == ps.NOT_READY:
             self.power.state = ps.DISABLED  # initialisation done
@@ -179,7 +191,7 @@ class SimGen4:
         """The PDOs as the object dictionary now defines them (once after a bring-up's writes)."""
         self._pdos_stale = False
         self.rpdos = {n: self._read_pdo(0x1400 + n - 1, 0x1600 + n - 1) for n in (1, 2) if 0x1400 + n - 1 in self.od.indices}
-        self.tpdos = {n: self._read_pdo(0x1800 + n - 1, 0x1A00 + n - 1) for n in (1, 2, 3) if 0x1800 + n - 1 in self.od.indices}
+        self.tpdos = {n: self._read_pdo(0x1800 + n - 1, 0x1A00 + n - 1) for n in (1, 2, 3, 4) if 0x1800 + n - 1 in self.od.indices}
         self._rx_dispatch = {p.cob_id: p for p in self.rpdos.values() if p.valid}
 
     def _read_pdo(self, comm: int, mapping: int) -> _Pdo:
@@ -205,7 +217,9 @@ class SimGen4:
             if len(msg.data) >= 2 and msg.data[1] in (0, self.node_id):
                 self._nmt_command(msg.data[0])
         elif can_id == 0x600 + self.node_id:
-            if self.nmt_state != NMT_STOPPED:
+            if self.faults.sdo_unanswered > 0 and msg.data and msg.data[0] >> 5 != 4:  # an abort needs no reply
+                self.faults.sdo_unanswered -= 1
+            elif self.nmt_state != NMT_STOPPED:
                 self.sdo.on_request(bytes(msg.data))
         else:
             if self._pdos_stale:
@@ -220,6 +234,7 @@ class SimGen4:
                 self._master_heard_at = self.hub.now()  # the bus clock: frames arrive between ticks too
 
     def _state_changed(self, old: str, new: str) -> None:
+        self._changed(STATUSWORD)
         if self.tap is not None:
             self.tap.state(self.name, self.hub.now(), old, new)
 
@@ -244,12 +259,41 @@ class SimGen4:
             return  # too short for its mapping: ignored, as CiA 301 allows (and no timeout reset)
         self._last_rpdo_at = self.hub.now()
         self.rpdo_count += 1
-        for (index, sub, entry), value in zip(pdo.entries, pdo.packer.unpack_from(data)):
-            self._apply(index, sub, value)
+        self._events = set()
+        try:
+            for (index, sub, entry), value in zip(pdo.entries, pdo.packer.unpack_from(data)):
+                if index in (CONTROLWORD, TARGET_VELOCITY) and value != self._received(index):
+                    self._events.add(index)
+                self._apply(index, sub, value)
+        finally:
+            events, self._events = self._events, None
+        self._send_events(events)
+
+    def _received(self, index: int) -> int:
+        return self._controlword if index == CONTROLWORD else self.od.get(TARGET_VELOCITY)
+
+    def _changed(self, index: int) -> None:
+        if self._events is not None:
+            self._events.add(index)
+        else:
+            self._send_events({index})
+
+    def _send_events(self, changed: set[int]) -> None:
+        """Each valid TPDO that maps a changed event object, once, now (the event timer's
+        schedule is left as it was)."""
+        if not changed or self.nmt_state != NMT_OPERATIONAL or self.faults.tpdo_stopped:
+            return
+        if self._pdos_stale:
+            self._compile_pdos()
+        for pdo in self.tpdos.values():
+            if pdo.valid and pdo.event_ms and any(index in changed for index, _sub, _entry in pdo.entries):
+                self._send_tpdo(pdo)
 
     # -- object dictionary access ---------------------------------------------------------
     def _live(self, index: int, sub: int) -> int | None:
         d = self.drive
+        if index == CONTROLWORD:
+            return self._controlword  # as last received
         if index == STATUSWORD:
             return ps.STATUS_BITS[self.power.state] | 0x0200 | (0x10 if self.outputs[1] else 0)
         if index == VELOCITY_ACTUAL:
@@ -360,7 +404,7 @@ class SimGen4:
         enabled = operational and self.power.state == ps.ENABLED
         braking = not enabled and abs(self.drive.rpm) > 1.0 and self.power.state not in (ps.DISABLED, ps.NOT_READY)
         holding = self.power.state in (ps.NOT_READY, ps.DISABLED)  # no torque: the brake is applied
-        self.drive.step(self.target_rpm if enabled else 0.0, enabled or braking, dt, brake=holding)
+        self.drive.step(self._ramped(enabled, dt), enabled or braking, dt, brake=holding)
         if self.drive.heatsink_temperature > OVERTEMPERATURE_C:
             self.raise_fault(EMCY_TEMPERATURE, SEVCON_OVERTEMPERATURE)
         if self.heartbeat_ms and now >= self._next_heartbeat:
@@ -375,6 +419,29 @@ class SimGen4:
                 if pdo.valid and pdo.event_ms and now >= pdo.next_due:
                     pdo.next_due = max(pdo.next_due + pdo.event_ms / 1000.0, now)
                     self._send_tpdo(pdo)
+
+    def _ramped(self, enabled: bool, dt: float) -> float:
+        """The target as the device applies it: clamped to 0x6080, ramped at 0x6083 away from
+        zero and at 0x6084 toward it (a reversal: toward zero, then away on the other side);
+        disabled, the ramp starts again from the actual speed."""
+        if not enabled:
+            self.setpoint_rpm = self.drive.rpm
+            return 0.0
+        limit = float(self.od.get(MAX_MOTOR_SPEED))
+        target = max(-limit, min(limit, float(self.target_rpm)))
+        accel, decel = float(self.od.get(PROFILE_ACCELERATION)), float(self.od.get(PROFILE_DECELERATION))
+        setpoint = self.setpoint_rpm
+        if target * setpoint < 0.0:  # through zero: the time left after reaching it accelerates
+            if abs(setpoint) > decel * dt:
+                self.setpoint_rpm = setpoint - math.copysign(decel * dt, setpoint)
+                return self.setpoint_rpm
+            dt -= abs(setpoint) / decel
+            setpoint = 0.0
+        away = abs(target) > abs(setpoint)
+        step = (accel if away else decel) * dt
+        gap = target - setpoint
+        self.setpoint_rpm = target if abs(gap) <= step else setpoint + math.copysign(step, gap)
+        return self.setpoint_rpm
 
     def _watch(self, now: float, operational: bool) -> None:
         if (self.consumer_ms and self._master_heard_at is not None

@@ -1,0 +1,78 @@
+"""The command that arrived is the command that was sent: TPDO4 maps the received target
+velocity (0x60FF) and controlword (0x6040) back, and a command the master never sent is a fault
+within a tick or two; one garbled echo on the way back is counted, not acted on."""
+import struct
+
+import can
+
+from missionbot.drivers import gen4_objects as g4
+from missionbot.messages import DriveCommand, FaultKind, Side
+
+WILD_RPM = 67_108_864  # what a review saw arrive at a controller while the master sent 0
+
+
+def _moving(session, seconds=1.0):
+    session.drive.set_command(DriveCommand(0.3, 0.0), True)
+    session.runtime.run(duration=seconds)
+    assert session.drive.all_enabled
+
+
+def _frames(session, can_id):
+    seen = []
+    session.link.taps.append(lambda m: seen.append(m) if m.arbitration_id == can_id else None)
+    return seen
+
+
+def test_tpdo4_echoes_the_command_as_received(session):
+    echoes = _frames(session, 0x481)
+    _moving(session)
+    node = session.drive.nodes[Side.LEFT]
+    assert node.has_echo and node.echo.armed and node.echo.mismatches == 0
+    target, controlword = struct.unpack("<iH", bytes(echoes[-1].data))
+    assert (controlword, target) == session.drive.last_sent[Side.LEFT]
+    assert len([m for m in echoes if m.timestamp > 0.5]) >= 20  # 25 ms event timer, and on each change
+
+
+def test_a_command_the_master_never_sent_is_a_fault_within_two_ticks(session):
+    _moving(session)
+    t = session.clock.now()
+    # a frame the controller takes for ours (a corrupted slcan line: a valid CAN frame, wrong data)
+    session.sim.hub.from_adapter(can.Message(arbitration_id=0x201, data=struct.pack("<Hi", 0x000F, WILD_RPM),
+                                             is_extended_id=False))
+    session.runtime.run(duration=0.1 + 1e-6)
+    faults = [f for f in session.drive.faults if f.kind is FaultKind.COMMAND and f.source == "left"]
+    assert faults, session.drive.faults
+    assert faults[0].t - t <= 2 * 0.05 + 1e-9 and str(WILD_RPM) in faults[0].text
+    assert not session.drive.healthy or session.drive.zero_forced_ticks or faults  # the executive latches it
+
+
+def test_one_garbled_echo_is_counted_not_acted_on(session):
+    _moving(session)
+    session.sim.hub.from_device(can.Message(arbitration_id=0x481, data=struct.pack("<iH", WILD_RPM, 0x000F),
+                                            is_extended_id=False))
+    session.runtime.run(duration=0.5)
+    assert not [f for f in session.drive.faults if f.kind is FaultKind.COMMAND]
+    assert session.drive.nodes[Side.LEFT].echo.mismatches == 1
+    assert session.link.counters.by_type.get("command echo mismatch") == 1
+
+
+def test_a_controller_without_the_echo_says_so_and_runs(robot, monkeypatch):
+    import dataclasses
+
+    from missionbot.wiring.session import open_session
+
+    robot = dataclasses.replace(robot, can=dataclasses.replace(robot.can, command_echo=False))
+    s = open_session(robot, "sim")
+    try:
+        s.drive.bring_up(s.clock.now())
+        assert not any(n.has_echo for n in s.drive.nodes.values())
+        s.runtime.add("drive", robot.can.command_rate_hz, s.drive.tick)
+        s.drive.set_command(DriveCommand(0.3, 0.0), True)
+        s.runtime.run(duration=1.0)
+        assert s.drive.all_enabled and s.sim.true_pose.x != 0.0
+    finally:
+        s.close()
+
+
+def test_the_echo_mapping_is_what_the_driver_writes():
+    assert g4.TPDO4_MAP == [(g4.TARGET_VELOCITY, 0), (g4.CONTROLWORD, 0)]
