@@ -160,6 +160,20 @@ class FaultSpec:
 
 
 @dataclass(frozen=True)
+class CanSpec:
+    """The line between the program and the simulated controllers: each byte of each frame's
+    slcan ASCII line has one random bit flipped with probability ``corrupt_per_byte`` (the serial
+    link of a USB-CAN adapter carries no checksum; the CAN wire's CRC protects only the bus)."""
+
+    corrupt_per_byte: float = 0.0
+
+    def validate(self):
+        if not 0.0 <= self.corrupt_per_byte <= 0.05:
+            return "corrupt_per_byte", "must be within 0..0.05 (e.g. 1e-4)"
+        return None
+
+
+@dataclass(frozen=True)
 class Scenario:
     start: StartSpec = field(default_factory=StartSpec)
     gps: GpsSpec = field(default_factory=GpsSpec)
@@ -167,6 +181,7 @@ class Scenario:
     wheels: WheelsSpec = field(default_factory=WheelsSpec)
     gas: GasSpec = field(default_factory=GasSpec)
     faults: list[FaultSpec] = field(default_factory=list)
+    can: CanSpec = field(default_factory=CanSpec)
     pad: Optional[str] = None  # the pad script an operator plays in it, beside this file
 
 

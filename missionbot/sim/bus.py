@@ -21,6 +21,77 @@ class Attached(Protocol):
     def deliver(self, msg: can.Message) -> None: ...
 
 
+_HEX = frozenset(b"0123456789abcdefABCDEF")
+
+
+class LineNoise:
+    """Bit flips on the slcan ASCII line between the program and the controllers: a frame is
+    written as its line (``tIIILDD…\\r``), each byte gets one random bit flipped with probability
+    ``per_byte``, and the line is read back as an adapter reads it: split at ``\\r``, pieces that
+    do not parse are lost (counted), the rest are frames, wrong ones included."""
+
+    def __init__(self, per_byte: float, rng):
+        self.per_byte = per_byte
+        self.rng = rng  # a named stream (sim/streams.py): the same flips for a seed
+        self.lines = 0
+        self.flipped_lines = 0
+        self.garbled = 0  # lines lost: unparsable after the flips
+        self.wrong = 0  # frames that parsed but differ from the one written
+
+    def carry(self, msg: can.Message) -> list[can.Message]:
+        self.lines += 1
+        line = bytearray(_line(msg))
+        flipped = False
+        for i in range(len(line)):
+            if self.rng.random() < self.per_byte:
+                line[i] ^= 1 << self.rng.randrange(8)
+                flipped = True
+        if not flipped:
+            return [msg]
+        self.flipped_lines += 1
+        out = []
+        for piece in bytes(line).split(b"\r")[:-1]:  # after the last \r: empty, or a piece with no end (lost)
+            frame = _parse(piece, msg.timestamp)
+            if frame is None:
+                self.garbled += 1
+            else:
+                if (frame.arbitration_id, bytes(frame.data), frame.is_extended_id) != \
+                        (msg.arbitration_id, bytes(msg.data), msg.is_extended_id):
+                    self.wrong += 1
+                out.append(frame)
+        if not line.endswith(b"\r"):
+            self.garbled += 1  # the terminator itself flipped: the rest waits for the next line's \r, lost here
+        return out
+
+    def as_json(self) -> dict:
+        return {"lines": self.lines, "flipped": self.flipped_lines, "garbled": self.garbled, "wrong": self.wrong}
+
+
+def _line(msg: can.Message) -> bytes:
+    kind = ("R" if msg.is_remote_frame else "T") if msg.is_extended_id else ("r" if msg.is_remote_frame else "t")
+    ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
+    data = "" if msg.is_remote_frame else bytes(msg.data).hex().upper()
+    return f"{kind}{ident}{msg.dlc if msg.is_remote_frame else len(msg.data)}{data}\r".encode("latin-1")
+
+
+def _parse(piece: bytes, timestamp: float) -> can.Message | None:
+    """An slcan frame line as a strict adapter reads it, or None."""
+    if not piece or piece[:1] not in (b"t", b"T", b"r", b"R"):
+        return None
+    extended, remote = piece[:1] in (b"T", b"R"), piece[:1] in (b"r", b"R")
+    width = 8 if extended else 3
+    head = piece[1:1 + width]
+    if len(piece) < 2 + width or not all(c in _HEX for c in head) or not 0x30 <= piece[1 + width] <= 0x38:
+        return None
+    ident, dlc = int(head, 16), piece[1 + width] - 0x30
+    body = piece[2 + width:]
+    if ident > (0x1FFFFFFF if extended else 0x7FF) or len(body) != (0 if remote else 2 * dlc) \
+            or not all(c in _HEX for c in body):
+        return None
+    return can.Message(arbitration_id=ident, is_extended_id=extended, is_remote_frame=remote, dlc=dlc,
+                       data=b"" if remote else bytes.fromhex(body.decode("latin-1")), timestamp=timestamp)
+
+
 class SimCanHub:
     def __init__(self, clock_now: Callable[[], float], seed: int = 0, rng=None):
         self.now = clock_now
@@ -36,6 +107,7 @@ class SimCanHub:
         self.garbage_sent = 0
         self.reserved_ids: set[int] = set()  # COB-IDs the garbage never uses (the robot's own devices)
         self._garbage_due = 0.0
+        self.line_noise: LineNoise | None = None  # the program's adapter line (a scenario's can: corrupt_per_byte)
 
     def attach_device(self, on_frame: Callable[[can.Message], None]) -> None:
         self.devices.append(on_frame)
@@ -67,15 +139,29 @@ class SimCanHub:
 
     def from_adapter(self, msg: can.Message, sender: Attached | None = None) -> None:
         with self.lock:
-            self.frames += 1
-            msg = self._mangle(msg)
-            if msg is None:
+            if self.line_noise is not None and sender is not None:  # over the adapter's line to the bus
+                for frame in self.line_noise.carry(msg):
+                    self._from_adapter(frame, sender)
                 return
-            for device in self.devices:
-                device(msg)
-            for adapter in self.adapters:
-                if adapter is not sender:
-                    adapter.deliver(msg)
+            self._from_adapter(msg, sender)
+
+    def _from_adapter(self, msg: can.Message, sender: Attached | None) -> None:
+        self.frames += 1
+        msg = self._mangle(msg)
+        if msg is None:
+            return
+        for device in self.devices:
+            device(msg)
+        for adapter in self.adapters:
+            if adapter is not sender:
+                self._to_adapter(adapter, msg)
+
+    def _to_adapter(self, adapter: Attached, msg: can.Message) -> None:
+        if self.line_noise is None:
+            adapter.deliver(msg)
+            return
+        for frame in self.line_noise.carry(msg):  # over the line from the bus to the program
+            adapter.deliver(frame)
 
     def from_device(self, msg: can.Message, sender: Callable | None = None) -> None:
         with self.lock:
@@ -85,7 +171,7 @@ class SimCanHub:
             if msg is None:
                 return
             for adapter in self.adapters:
-                adapter.deliver(msg)
+                self._to_adapter(adapter, msg)
             for device in self.devices:
                 if device is not sender:
                     device(msg)

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import logging
 
-from missionbot.config.scenario import FaultSpec
+from missionbot.config.scenario import CanSpec, FaultSpec
+from missionbot.sim.bus import LineNoise
 from missionbot.sim import gen4
 from missionbot.sim.robot import SimRobot
 
@@ -89,3 +90,12 @@ class FaultInjector:
         elif fault.kind == "pad_loss" and self.sim.pad is not None:
             self.sim.pad.force_lost(on)
         logger.info("fault %s %s", fault.kind, "on" if on else "off")
+
+
+def attach_line_noise(sim: SimRobot, spec: CanSpec) -> LineNoise | None:
+    """A scenario's ``can: {corrupt_per_byte}`` on the program's adapter line, from its own named
+    stream (nothing else's draws shift). None when the scenario asks for none."""
+    if not spec.corrupt_per_byte:
+        return None
+    sim.hub.line_noise = LineNoise(spec.corrupt_per_byte, sim.stream("can/line"))
+    return sim.hub.line_noise
