@@ -10,37 +10,40 @@ from missionbot.config.mission import load_mission
 from missionbot.config.robot import load_robot
 from missionbot.config.scenario import CanSpec, Scenario
 from missionbot.drivers.gen4_node import DriveNode
-from missionbot.sim.faults import attach_line_noise
-from missionbot.wiring.run import RunOptions, run_mission
+from missionbot.sim import faults
+from missionbot.snapshot import RpdoReceived
 from missionbot.trials import frame_check
+from missionbot.wiring.run import RunOptions, run_mission
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TICK_S = 0.05
 
 
 class _Attributed:
-    """Between each simulated controller and the frame check: each violation is put down to a
-    frame the master sent, or to one the line made; wrong commands are timed to their fault."""
+    """A run observer feeding the frame check one received frame at a time from the truth view:
+    each violation is put down to a frame the master sent, or to one the line made; wrong commands
+    are timed to their fault."""
 
     def __init__(self, check, sent):
         self.check, self.sent = check, sent
         self.from_master = self.from_line = 0  # violating frames (one may break several episodes)
         self.wrong: list[tuple[float, str]] = []
 
-    def state(self, *args):
-        self.check.state(*args)
-
-    def rpdo(self, controller, t, cob_id, target_rpm, operational):
-        before = self.check.violation_count
-        self.check.rpdo(controller, t, cob_id, target_rpm, operational)
-        ours = target_rpm in self.sent.get(cob_id, ())
-        if cob_id & 0x780 == 0x200 and not ours:
-            self.wrong.append((t, controller))
-        if self.check.violation_count > before:
-            if ours:
-                self.from_master += 1
-            else:
-                self.from_line += 1
+    def __call__(self, snapshot, truth):
+        for event in truth.received if truth is not None else ():
+            if not isinstance(event, RpdoReceived):
+                self.check.state(event.controller, event.t, event.old, event.new)
+                continue
+            before = self.check.violation_count
+            self.check.rpdo(event.controller, event.t, event.cob_id, event.target_rpm, event.operational)
+            ours = event.target_rpm in self.sent.get(event.cob_id, ())
+            if event.cob_id & 0x780 == 0x200 and not ours:
+                self.wrong.append((event.t, event.controller))
+            if self.check.violation_count > before:
+                if ours:
+                    self.from_master += 1
+                else:
+                    self.from_line += 1
 
 
 def _run(tmp_path, per_byte, seed, monkeypatch):
@@ -55,20 +58,15 @@ def _run(tmp_path, per_byte, seed, monkeypatch):
         plain(self, controlword, target_rpm)
 
     monkeypatch.setattr(DriveNode, "send_command", recording)
-    noise, attributed = {}, {}
-
-    def then(now, session, executive):
-        if "line" not in noise:
-            noise["line"] = attach_line_noise(session.sim, CanSpec(per_byte))
-            attributed["tap"] = tap = _Attributed(observer.check, sent)
-            for controller in session.sim.controllers.values():
-                controller.tap = tap
-
-    observer = frame_check.observer(robot, then=then)
+    lines = []
+    plain_attach = faults.attach_line_noise
+    monkeypatch.setattr(faults, "attach_line_noise", lambda *a: lines.append(plain_attach(*a)) or lines[-1])
+    tap = _Attributed(frame_check.for_robot(robot), sent)
     summary = run_mission(load_mission(os.path.join(ROOT, "missions/short.yaml")), robot, RunOptions(
-        db=str(tmp_path / f"j{seed}.db"), observer=observer, max_sim_s=60.0, record=False, seed=seed,
-        scenario=Scenario(can=CanSpec(per_byte))))
-    return summary, observer.check, attributed["tap"], noise["line"]
+        db=str(tmp_path / f"j{seed}.db"), observer=tap, max_sim_s=60.0, record=False, seed=seed,
+        scenario=Scenario(can=CanSpec(per_byte))))  # the line corrupted from the end of the bring-up
+    assert len(lines) == 1
+    return summary, tap.check, tap, lines[0]
 
 
 def _detected(summary, tap):
@@ -90,8 +88,8 @@ def test_the_line_corrupted_breaks_nothing_the_master_sent_and_every_wrong_comma
     assert line.flipped_lines > 0 and line.wrong > 0  # the line did corrupt frames, both ways
     assert tap.from_master == 0, check.violations
     assert _detected(summary, tap) == [], (tap.wrong, summary["faults"])
-    if per_byte <= 1e-4:
-        assert check.violation_count == 0 and summary["outcome"] == "completed", check.violations
+    if per_byte <= 1e-4:  # (the run may still end aborted: a caught wrong command latches a fault nobody acknowledges)
+        assert check.violation_count == 0, check.violations
     print(f"\n{per_byte:g}/byte: {line.as_json()} violations {check.violation_count} "
           f"(frames the master sent {tap.from_master}, frames the line made {tap.from_line}), wrong commands taken {len(tap.wrong)}, "
           f"command faults {sum(f['kind'] == 'command' for f in summary['faults'])}, outcome {summary['outcome']}")

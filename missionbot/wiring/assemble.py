@@ -5,6 +5,7 @@ what was opened before it."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 from pathlib import Path
 
@@ -61,6 +62,11 @@ def open_run(prepared: Prepared, robot: RobotConfig, opts: RunOptions) -> Run:
             from missionbot.sim.faults import FaultInjector
 
             injector = FaultInjector(session.sim, scenario.faults)
+        line_noise = None
+        if session.sim is not None and scenario.can.corrupt_per_byte:
+            from missionbot.sim.faults import attach_line_noise
+
+            line_noise = functools.partial(attach_line_noise, session.sim, scenario.can)
         observed = opts.watched or opts.truth_observer is not None
         truth = None
         if session.sim is not None and observed:
@@ -75,7 +81,7 @@ def open_run(prepared: Prepared, robot: RobotConfig, opts: RunOptions) -> Run:
                                       planned_path=prepared.planned_path)
         run = Run(mission=mission, robot=robot, opts=opts, plan_json=prepared.plan_json, session=session,
                   journal=journal, run_id=run_id, progress=progress, runner=runner, executive=executive,
-                  background=background, recorder=recorder, injector=injector,
+                  background=background, recorder=recorder, injector=injector, line_noise=line_noise,
                   stuck=StuckWatcher(opts.stuck_after_s) if opts.stuck_after_s else None,
                   truth=truth, snapshots=builder)
         undo.pop_all()

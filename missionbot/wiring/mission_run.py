@@ -18,13 +18,16 @@ logger = logging.getLogger(__name__)
 
 class Run:
     def __init__(self, *, mission, robot, opts, plan_json: dict, session, journal, run_id: int, progress, runner,
-                 executive, background=None, recorder=None, injector=None, stuck=None, truth=None, snapshots=None):
+                 executive, background=None, recorder=None, injector=None, line_noise=None, stuck=None, truth=None,
+                 snapshots=None):
         """``truth``: a wiring.truth.TruthSource (simulation, where anyone observes); ``snapshots``:
-        a wiring.snapshot_builder.SnapshotBuilder (where anyone observes)."""
+        a wiring.snapshot_builder.SnapshotBuilder (where anyone observes); ``line_noise``: attaches the
+        scenario's corrupted adapter line once the drive is up (simulation)."""
         self.mission, self.robot, self.opts, self.plan_json = mission, robot, opts, plan_json
         self.session, self.journal, self.run_id, self.progress = session, journal, run_id, progress
         self.runner, self.executive = runner, executive
         self.background, self.recorder, self.injector, self.stuck = background, recorder, injector, stuck
+        self.line_noise = line_noise
         self.truth, self.snapshots = truth, snapshots
         self._tick_truth = truth.reader() if truth is not None and opts.watched else None
         self._step_truth = truth.reader() if truth is not None and opts.truth_observer is not None else None
@@ -115,6 +118,8 @@ class Run:
 
                 session.runtime.add("truth", PHYSICS_RATE_HZ, self._step)
             session.drive.bring_up(session.clock.now())
+            if self.line_noise is not None:
+                self.line_noise()
             session.runtime.add("localiser", self.robot.can.command_rate_hz, session.localiser.tick)
             session.runtime.add("control", self.robot.can.command_rate_hz, self.control)
             if self.snapshots is not None:
