@@ -1,10 +1,7 @@
 """The controllers' own limits, written at bring-up: a wild target is clamped to 0x6080 and ramped
 at 0x6083 by the (simulated) controller itself, whatever the master sent."""
 import dataclasses
-import struct
 
-import can
-import pytest
 
 from missionbot.drivers import gen4_objects as g4
 from missionbot.drivers.kinematics import wheel_speed_to_motor_rpm
