@@ -40,7 +40,8 @@ class ExecutiveInputs:
 
 
 class Executive:
-    def __init__(self, runner: MissionRunner, pad, *, auto_start: bool = True):
+    def __init__(self, runner: MissionRunner, pad, *, auto_start: bool = True, acknowledge_hook=None,
+                 accept_gps_hook=None):
         self.runner = runner
         self.pad = pad
         self.mode = modes.DriveMode()
@@ -56,8 +57,8 @@ class Executive:
         self._ack_until: float | None = None
         self._healthy_since: float | None = None
         self._pad_was_connected = False
-        self.acknowledge_hook = None  # the drive's acknowledge (fault reset to the controllers)
-        self.accept_gps_hook = None  # the estimator's accept_gps_solution: the operator's Y in an inconsistency hold
+        self.acknowledge_hook = acknowledge_hook  # the drive's acknowledge (fault reset to the controllers)
+        self.accept_gps_hook = accept_gps_hook  # the estimator's accept_gps_solution: the operator's Y in an inconsistency hold
         self.events: list[dict] = []  # holds and their reasons, the operator's decisions
         self.boundary_fault = False
         self.remote_pressed: set[str] = set()  # the console's buttons (pad names, and "abort"), taken next tick

@@ -53,7 +53,8 @@ class Chamber:
 class MissionRunner:
     def __init__(self, mission: Mission, robot: RobotConfig, limits: MotionLimits, journal: Journal, run_id: int,
                  set_chamber, chamber_live, truth=None, progress: Progress | None = None,
-                 gas_present: bool = False, gas_truth=None, planner=None):
+                 gas_present: bool = False, gas_truth=None, planner=None, radius95_of=None,
+                 settle_resolution_of=None, flux_pool=None):
         """``gas_present``: an analyzer is read (its records come through ``on_gas``); without one
         a measurement is a timer and its record says so. ``gas_truth()``: the simulated soil's
         true flux under the chamber."""
@@ -82,13 +83,13 @@ class MissionRunner:
         self.operator_shift = False  # the operator moved the estimate onto a GPS step: every later plot says so
         # the 2-D 95 % radius of a body point (forward, left), m: the estimator's (set by the wiring);
         # the point is where parking errors are measured (the axle centre unless set)
-        self.radius95_of = None
-        self.settle_resolution_of = None  # the estimator's: the least tolerance its estimate holds still to
+        self.radius95_of = radius95_of  # the estimator's 95 % radius at a point (forward, left of the axle)
+        self.settle_resolution_of = settle_resolution_of  # the estimator's: the least tolerance its estimate holds still to
         self.measure_point: tuple[float, float] = tuple(robot.chamber.offset_m)  # the chamber: where a plot is measured
         self.plots = PlotIntegrity(self.results, journal)
         self.now = 0.0
         self.chamber_down_input = None  # the chamber-down switch's reader, where chamber.down_input names one
-        self.flux_pool = None  # an executor for the flux fits off the tick (real-time runs); None: fitted in the tick
+        self.flux_pool = flux_pool  # an executor for the flux fits off the tick (real-time runs); None: fitted in the tick
         self.pending_flux = None  # a measurement ended, its flux being fitted (measurement_close.PendingFlux)
         self.nav = Navigation(self, planner)  # the planned legs (planning.plan.MissionPlanner), or none
         self.left_from: str | None = None  # the plot the robot leaves from (last_parked_id)

@@ -90,8 +90,8 @@ def open_run(prepared: Prepared, robot: RobotConfig, opts: RunOptions) -> Run:
 
 def _runner_and_executive(prepared: Prepared, robot: RobotConfig, opts: RunOptions, session, journal, run_id: int,
                           progress, background, legs_worker) -> tuple[MissionRunner, Executive]:
-    """The mission runner and the executive, wired to the drive, the estimator and the worker.
-    Their hooks are set here, after construction: their constructors (executive/) do not take them."""
+    """The mission runner and the executive, wired to the drive, the estimator and the worker (one
+    part is set after construction: a legs worker's fallback is the runner's own inline planner)."""
     mission = prepared.mission
     drive, sim, localiser, gas = session.drive, session.sim, session.localiser, session.gas
     chamber = robot.chamber
@@ -102,15 +102,13 @@ def _runner_and_executive(prepared: Prepared, robot: RobotConfig, opts: RunOptio
         truth=(lambda: sim.true_pose) if sim is not None else None, progress=progress,
         gas_present=gas is not None,
         gas_truth=(lambda: sim.gas.true_flux) if sim is not None and sim.gas is not None else None,
-        planner=prepared.planner)
-    executive = Executive(runner, _open_pad(robot, opts, session), auto_start=not opts.wait_for_pad)
-    executive.acknowledge_hook = drive.acknowledge
-    executive.accept_gps_hook = localiser.ekf.accept_gps_solution
-    runner.radius95_of = localiser.ekf.radius95
-    runner.flux_pool = opts.flux_pool or (background if gas is not None else None)
+        planner=prepared.planner, radius95_of=localiser.ekf.radius95,
+        settle_resolution_of=localiser.ekf.settle_resolution,
+        flux_pool=opts.flux_pool or (background if gas is not None else None))
+    executive = Executive(runner, _open_pad(robot, opts, session), auto_start=not opts.wait_for_pad,
+                          acknowledge_hook=drive.acknowledge, accept_gps_hook=localiser.ekf.accept_gps_solution)
     if legs_worker is not None:  # a leg's planning too, in the same worker (the tick's planners its fallback)
         legs_worker.fallback, runner.nav.legs = runner.nav.legs, legs_worker
-    runner.settle_resolution_of = localiser.ekf.settle_resolution
     return runner, executive
 
 
