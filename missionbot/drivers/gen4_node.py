@@ -1,33 +1,31 @@
 """One Gen4 (or any CiA 402 velocity-mode controller) as the master drives it.
 
-Configuration over SDO (heartbeats, mode, RPDO timeout, PDO mapping written or read back),
-feedback decoded from TPDOs into typed readings, a per-node watchdog on the loop clock, and the
-RPDO1 command frame built each tick."""
+Feedback decoded from TPDOs into typed readings, a per-node watchdog on the loop clock, and the
+RPDO1 command frame built each tick. The configuration over SDO at bring-up (heartbeats, mode,
+RPDO timeout, PDO mapping written or read back) is its base ``DriveSetup`` (drivers/gen4_setup.py)."""
 from __future__ import annotations
 
-import functools
 import logging
 import threading
-from typing import Callable, TypeVar
+from typing import Callable
 
 import canopen
 
 from missionbot.drivers import gen4_objects as g4
 from missionbot.config.robot import CanConfig, Geometry, Limits, NodeConfig
 from missionbot.fsm import cia402, nmt
-from missionbot.drivers.kinematics import motor_rpm_to_wheel_speed, wheel_speed_to_motor_rpm
+from missionbot.drivers.kinematics import motor_rpm_to_wheel_speed
 from missionbot.messages import EmcyReport, Fault, FaultKind, PowerReading, Side, WheelFeedback
 from missionbot.drivers.emcy import decode_emcy
-from missionbot.drivers.pdo_layout import pdo_layout
 from missionbot.drivers.frame_vote import Vote
 from missionbot.drivers.command_echo import CommandEcho
+from missionbot.drivers.gen4_setup import BringUpError, DriveSetup  # noqa: F401  (BringUpError: importers take it from here)
 
 logger = logging.getLogger(__name__)
 
 # heartbeat byte (CiA 301) → the NMT state it reports; a boot-up leaves the node pre-operational
 _HEARTBEAT_STATE = {0x00: nmt.PRE_OPERATIONAL, 0x7F: nmt.PRE_OPERATIONAL, 0x05: nmt.OPERATIONAL, 0x04: nmt.STOPPED}
 STATUS_FAULT_BIT = 0x0008
-R = TypeVar("R")
 
 _POWER_SCALE = {
     (g4.MOTOR_CURRENTS, g4.IQ_SUB): g4.CURRENT_SCALE, (g4.MOTOR_CURRENTS, g4.ID_SUB): g4.CURRENT_SCALE,
@@ -36,11 +34,7 @@ _POWER_SCALE = {
 }
 
 
-class BringUpError(RuntimeError):
-    pass
-
-
-class DriveNode:
+class DriveNode(DriveSetup):
     def __init__(self, network: canopen.Network, side: Side, node_cfg: NodeConfig, can_cfg: CanConfig,
                  eds_path: str, geometry: Geometry, limits: Limits | None = None):
         self.side = side
@@ -264,110 +258,6 @@ class DriveNode:
         self._raised.add(kind)
         logger.warning("%s: %s: %s", self.name, kind.value, text)
         self.faults.append(Fault(self.now, self.name, kind, text))
-
-    # -- bring-up (blocking; the drive runs a receive thread meanwhile) ------------------------
-    def _sdo_variable(self, index: int, sub: int):
-        obj = self.node.sdo[index]
-        return obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]  # a VAR, or a record's entry
-
-    def sdo_write(self, index: int, sub: int, value: int, retry: bool = False) -> None:
-        def write() -> None:
-            self._sdo_variable(index, sub).raw = value
-        self._sdo(f"write 0x{index:04X}:{sub}", write, retry)
-
-    def sdo_read(self, index: int, sub: int = 0, retry: bool = False):
-        return self._sdo(f"read 0x{index:04X}:{sub}", lambda: self._sdo_variable(index, sub).raw, retry)
-
-    def _sdo(self, what: str, exchange: Callable[[], R], retry: bool) -> R:
-        """One SDO exchange under the node's lock; with ``retry`` (bring-up), a timeout is tried
-        again ``sdo_retries`` times after a doubling pause (a lost frame, a busy bus, a controller
-        still starting). An abort is the controller's answer and is never retried."""
-        tries = 1 + (self.can_cfg.sdo_retries if retry else 0)
-        pause = self.can_cfg.sdo_retry_backoff_s
-        for attempt in range(1, tries + 1):
-            try:
-                with self.sdo_lock:
-                    return exchange()
-            except canopen.SdoCommunicationError as exc:
-                if attempt == tries:
-                    raise
-                self.sdo_retried += 1
-                logger.warning("%s: SDO %s: %s: again in %.0f ms (%d of %d)", self.name, what, exc, pause * 1000,
-                               attempt + 1, tries)
-                self.retry_wait(pause)
-                pause *= 2
-        raise AssertionError("unreachable")
-
-    def configure(self) -> None:
-        c = self.can_cfg
-        self.sdo_write(g4.HEARTBEAT_PRODUCER, 0, c.node_heartbeat_ms, retry=True)
-        self.sdo_write(g4.HEARTBEAT_CONSUMER, 1, (c.master_node_id << 16) | c.controller_consumer_ms, retry=True)
-        self.sdo_write(g4.MODES_OF_OPERATION, 0, g4.VELOCITY_MODE, retry=True)
-        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, c.rpdo_timeout_scheme, retry=True)
-        if c.controller_limits and self.limits is not None:
-            for index, value in self.controller_limits().items():
-                self.sdo_write(index, 0, value, retry=True)
-        if c.pdo_mapping == "write":  # the whole mapping again after a timeout: clear, map, save is idempotent
-            self._sdo("PDO mapping", self._write_mapping, retry=True)
-        else:
-            self._sdo("PDO mapping read", lambda: (self.node.rpdo.read(), self.node.tpdo.read()), retry=True)
-        self._check_mapping()
-        for pdo_map in self.node.tpdo.map.values():
-            pdo_map.callbacks.clear()  # configured again after a reboot: one decode per frame, not one more each time
-            if pdo_map.enabled:
-                pdo_map.add_callback(functools.partial(self._on_tpdo, pdo_layout(pdo_map)))
-        self._command_layout = pdo_layout(self.node.rpdo[1])
-        outputs = self.node.rpdo[2]
-        self.has_outputs = outputs.enabled and [(v.index, v.subindex) for v in outputs] == g4.RPDO2_MAP
-        self._outputs_layout = pdo_layout(outputs) if self.has_outputs else None
-        echoed = [m for m in self.node.tpdo.map.values()
-                  if m.enabled and [(v.index, v.subindex) for v in m] == g4.TPDO4_MAP]
-        self.has_echo = self.can_cfg.command_echo and bool(echoed)
-        self._echo_key = (g4.TARGET_VELOCITY, 0) if self.has_echo else None
-        if self.can_cfg.command_echo and not self.has_echo:
-            logger.warning("%s: no TPDO echoes the command (0x60FF, 0x6040): what arrives is not checked", self.name)
-
-    def controller_limits(self) -> dict[int, int]:
-        """0x6080 max motor speed (rpm): the fastest wheel the program commands times the robot
-        file's margin; 0x6083 profile acceleration (rpm/s): that speed from standstill in
-        ``controller_ramp_s``; 0x6084 profile deceleration set high: a stop is never ramped by
-        the controller, only bounded by its current limit. Units as CiA 402 velocity mode has
-        them on the Gen4 (rpm, rpm/s): confirm against the real unit's EDS and on the bench."""
-        c = self.can_cfg
-        speed = abs(wheel_speed_to_motor_rpm(self.limits.max_speed_mps, self.geometry, 1)) * c.controller_speed_margin
-        return {g4.MAX_MOTOR_SPEED: int(round(speed)),
-                g4.PROFILE_ACCELERATION: int(round(speed / c.controller_ramp_s)),
-                g4.PROFILE_DECELERATION: int(c.controller_decel_rpm_s)}
-
-    def _write_mapping(self) -> None:
-        tpdos = [g4.TPDO1_MAP, g4.TPDO2_MAP, g4.TPDO3_MAP]
-        if self.can_cfg.command_echo and 4 in self.node.tpdo.map:
-            tpdos.append(g4.TPDO4_MAP)
-        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, g4.RPDO2_MAP]), (self.node.tpdo, tpdos)):
-            pdos.read()
-            for number, entries in enumerate(layout, start=1):
-                pdo_map = pdos[number]
-                pdo_map.clear()
-                for index, sub in entries:
-                    pdo_map.add_variable(index, sub)
-                pdo_map.trans_type = 255
-                pdo_map.enabled = bool(entries)
-                if pdos is self.node.tpdo and entries and entries is g4.TPDO4_MAP:
-                    pdo_map.event_timer = self.can_cfg.command_echo_period_ms
-                elif pdos is self.node.tpdo and entries:
-                    periods = self.can_cfg.tpdo_periods_ms  # TPDO1 feedback, then power (robot config can:)
-                    pdo_map.event_timer = periods[min(number, len(periods)) - 1]
-            pdos.save()
-
-    def _check_mapping(self) -> None:
-        rpdo = self.node.rpdo[1]
-        mapped = [(v.index, v.subindex) for v in rpdo]
-        if not rpdo.enabled or mapped != g4.RPDO1_MAP:
-            raise BringUpError(f"{self.name}: RPDO1 maps {mapped}, expected controlword + target velocity")
-        feedback = {(v.index, v.subindex) for m in self.node.tpdo.map.values() if m.enabled for v in m}
-        missing = [f"0x{i:04X}:{s}" for i, s in g4.TPDO1_MAP if (i, s) not in feedback]
-        if missing:
-            raise BringUpError(f"{self.name}: no TPDO carries {', '.join(missing)}")
 
     # -- the tick ------------------------------------------------------------------------------
     def check_watchdog(self, now: float) -> None:

@@ -1,0 +1,130 @@
+"""Bring-up of one Gen4 over SDO: the exchanges (under the node's lock, retried after a timeout),
+the configuration written (heartbeats, mode, RPDO timeout, the controller's own limits) and the
+PDO mapping written or read back, then checked. ``DriveSetup`` is a base of ``DriveNode``
+(drivers/gen4_node.py), which provides the node, its configuration and the TPDO decoding."""
+from __future__ import annotations
+
+import functools
+import logging
+from typing import Callable, TypeVar
+
+import canopen
+
+from missionbot.drivers import gen4_objects as g4
+from missionbot.drivers.kinematics import wheel_speed_to_motor_rpm
+from missionbot.drivers.pdo_layout import pdo_layout
+
+logger = logging.getLogger(__name__)
+
+R = TypeVar("R")
+
+
+class BringUpError(RuntimeError):
+    pass
+
+
+class DriveSetup:
+    """The SDO side of a drive node (blocking; the drive runs a receive thread meanwhile)."""
+
+    def _sdo_variable(self, index: int, sub: int):
+        obj = self.node.sdo[index]
+        return obj if sub == 0 and not hasattr(obj, "keys") else obj[sub]  # a VAR, or a record's entry
+
+    def sdo_write(self, index: int, sub: int, value: int, retry: bool = False) -> None:
+        def write() -> None:
+            self._sdo_variable(index, sub).raw = value
+        self._sdo(f"write 0x{index:04X}:{sub}", write, retry)
+
+    def sdo_read(self, index: int, sub: int = 0, retry: bool = False):
+        return self._sdo(f"read 0x{index:04X}:{sub}", lambda: self._sdo_variable(index, sub).raw, retry)
+
+    def _sdo(self, what: str, exchange: Callable[[], R], retry: bool) -> R:
+        """One SDO exchange under the node's lock; with ``retry`` (bring-up), a timeout is tried
+        again ``sdo_retries`` times after a doubling pause (a lost frame, a busy bus, a controller
+        still starting). An abort is the controller's answer and is never retried."""
+        tries = 1 + (self.can_cfg.sdo_retries if retry else 0)
+        pause = self.can_cfg.sdo_retry_backoff_s
+        for attempt in range(1, tries + 1):
+            try:
+                with self.sdo_lock:
+                    return exchange()
+            except canopen.SdoCommunicationError as exc:
+                if attempt == tries:
+                    raise
+                self.sdo_retried += 1
+                logger.warning("%s: SDO %s: %s: again in %.0f ms (%d of %d)", self.name, what, exc, pause * 1000,
+                               attempt + 1, tries)
+                self.retry_wait(pause)
+                pause *= 2
+        raise AssertionError("unreachable")
+
+    def configure(self) -> None:
+        c = self.can_cfg
+        self.sdo_write(g4.HEARTBEAT_PRODUCER, 0, c.node_heartbeat_ms, retry=True)
+        self.sdo_write(g4.HEARTBEAT_CONSUMER, 1, (c.master_node_id << 16) | c.controller_consumer_ms, retry=True)
+        self.sdo_write(g4.MODES_OF_OPERATION, 0, g4.VELOCITY_MODE, retry=True)
+        self.sdo_write(g4.RPDO_TIMEOUT_SCHEME, 0, c.rpdo_timeout_scheme, retry=True)
+        if c.controller_limits and self.limits is not None:
+            for index, value in self.controller_limits().items():
+                self.sdo_write(index, 0, value, retry=True)
+        if c.pdo_mapping == "write":  # the whole mapping again after a timeout: clear, map, save is idempotent
+            self._sdo("PDO mapping", self._write_mapping, retry=True)
+        else:
+            self._sdo("PDO mapping read", lambda: (self.node.rpdo.read(), self.node.tpdo.read()), retry=True)
+        self._check_mapping()
+        for pdo_map in self.node.tpdo.map.values():
+            pdo_map.callbacks.clear()  # configured again after a reboot: one decode per frame, not one more each time
+            if pdo_map.enabled:
+                pdo_map.add_callback(functools.partial(self._on_tpdo, pdo_layout(pdo_map)))
+        self._command_layout = pdo_layout(self.node.rpdo[1])
+        outputs = self.node.rpdo[2]
+        self.has_outputs = outputs.enabled and [(v.index, v.subindex) for v in outputs] == g4.RPDO2_MAP
+        self._outputs_layout = pdo_layout(outputs) if self.has_outputs else None
+        echoed = [m for m in self.node.tpdo.map.values()
+                  if m.enabled and [(v.index, v.subindex) for v in m] == g4.TPDO4_MAP]
+        self.has_echo = self.can_cfg.command_echo and bool(echoed)
+        self._echo_key = (g4.TARGET_VELOCITY, 0) if self.has_echo else None
+        if self.can_cfg.command_echo and not self.has_echo:
+            logger.warning("%s: no TPDO echoes the command (0x60FF, 0x6040): what arrives is not checked", self.name)
+
+    def controller_limits(self) -> dict[int, int]:
+        """0x6080 max motor speed (rpm): the fastest wheel the program commands times the robot
+        file's margin; 0x6083 profile acceleration (rpm/s): that speed from standstill in
+        ``controller_ramp_s``; 0x6084 profile deceleration set high: a stop is never ramped by
+        the controller, only bounded by its current limit. Units as CiA 402 velocity mode has
+        them on the Gen4 (rpm, rpm/s): confirm against the real unit's EDS and on the bench."""
+        c = self.can_cfg
+        speed = abs(wheel_speed_to_motor_rpm(self.limits.max_speed_mps, self.geometry, 1)) * c.controller_speed_margin
+        return {g4.MAX_MOTOR_SPEED: int(round(speed)),
+                g4.PROFILE_ACCELERATION: int(round(speed / c.controller_ramp_s)),
+                g4.PROFILE_DECELERATION: int(c.controller_decel_rpm_s)}
+
+    def _write_mapping(self) -> None:
+        tpdos = [g4.TPDO1_MAP, g4.TPDO2_MAP, g4.TPDO3_MAP]
+        if self.can_cfg.command_echo and 4 in self.node.tpdo.map:
+            tpdos.append(g4.TPDO4_MAP)
+        for pdos, layout in ((self.node.rpdo, [g4.RPDO1_MAP, g4.RPDO2_MAP]), (self.node.tpdo, tpdos)):
+            pdos.read()
+            for number, entries in enumerate(layout, start=1):
+                pdo_map = pdos[number]
+                pdo_map.clear()
+                for index, sub in entries:
+                    pdo_map.add_variable(index, sub)
+                pdo_map.trans_type = 255
+                pdo_map.enabled = bool(entries)
+                if pdos is self.node.tpdo and entries and entries is g4.TPDO4_MAP:
+                    pdo_map.event_timer = self.can_cfg.command_echo_period_ms
+                elif pdos is self.node.tpdo and entries:
+                    periods = self.can_cfg.tpdo_periods_ms  # TPDO1 feedback, then power (robot config can:)
+                    pdo_map.event_timer = periods[min(number, len(periods)) - 1]
+            pdos.save()
+
+    def _check_mapping(self) -> None:
+        rpdo = self.node.rpdo[1]
+        mapped = [(v.index, v.subindex) for v in rpdo]
+        if not rpdo.enabled or mapped != g4.RPDO1_MAP:
+            raise BringUpError(f"{self.name}: RPDO1 maps {mapped}, expected controlword + target velocity")
+        feedback = {(v.index, v.subindex) for m in self.node.tpdo.map.values() if m.enabled for v in m}
+        missing = [f"0x{i:04X}:{s}" for i, s in g4.TPDO1_MAP if (i, s) not in feedback]
+        if missing:
+            raise BringUpError(f"{self.name}: no TPDO carries {', '.join(missing)}")
