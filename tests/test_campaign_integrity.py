@@ -116,6 +116,7 @@ def test_a_run_that_kills_its_process_is_worker_lost_and_retry_failed_runs_it_ag
 
 
 @pytest.mark.cluster
+@pytest.mark.wallclock  # it times the return from Ctrl-C: alone, as the other timed tests
 @pytest.mark.parametrize("engine", [["--workers", "2"], ["--scheduler", "local", "--workers", "2"]],
                          ids=["pool", "dask"])
 def test_ctrl_c_returns_within_seconds_and_keeps_what_was_stored(tmp_path, engine):
