@@ -126,6 +126,7 @@ class CheckedObserver:
 
     def __init__(self, check: FrameCheck, then=None):
         self.check, self.then = check, then
+        self.truth_only = then is None  # the run need not build the tick's snapshot for it
 
     def __call__(self, snapshot, truth) -> None:
         if truth is not None:

@@ -68,8 +68,11 @@ class Run:
         if self.snapshots is None:
             return
         truth = self._tick_truth.view(now) if self._tick_truth is not None else None
-        snapshot = self.latest = self.snapshots.build(now, truth)
         opts, runner = self.opts, self.runner
+        if self.recorder is None and opts.snapshots is None and getattr(opts.observer, "truth_only", False):
+            opts.observer(None, truth)  # it reads the truth alone: no snapshot built for it (a tenth of a tick)
+            return
+        snapshot = self.latest = self.snapshots.build(now, truth)
         if self.recorder is not None:
             self.recorder.observe(snapshot, truth)
             progress_now = (runner.index, runner.state, len(self.executive.faults))

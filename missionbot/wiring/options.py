@@ -36,7 +36,8 @@ class RunOptions:
     resume: bool = False
     wait_for_pad: bool = False
     # observer(snapshot, truth) after each control tick, and once more after the run with its last
-    # snapshot (outcome set) and the truth after the stand-down; truth (snapshot.Truth) is None on hardware
+    # snapshot (outcome set) and the truth after the stand-down; truth (snapshot.Truth) is None on hardware.
+    # An observer with `truth_only = True` is handed None for the snapshot of each tick (none is built for it)
     observer: object = None
     record: bool = True
     record_path: str | None = None  # default runs/<mission>-<run id>.rrd
