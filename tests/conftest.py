@@ -6,14 +6,12 @@ or Dask cluster. Under xdist a `wallclock` test runs alone: it waits for the tes
 the other workers to end and none starts beside it, since its 250 ms watchdogs must not compete
 for the cores. Every other test runs beside the others (a cluster's workers are CPU-bound, as the
 tests beside them are)."""
-import functools
 import os
 import re
 import shutil
 from pathlib import Path
 
 import pytest
-import runs
 from tiers import ALONE, cores
 
 from missionbot.config.robot import load_robot
@@ -42,13 +40,6 @@ def fast_chamber_robot(tmp_path) -> Path:
     path.write_text(text)
     shutil.copy(ROOT / "robots" / "gen4.eds", tmp_path / "gen4.eds")
     return path
-
-
-@pytest.fixture
-def lockstep(tmp_path):
-    """lockstep(mission=the short demo, robot=None, scenario=None, pad=None, **RunOptions) -> the
-    summary of a whole lockstep run with its journal in tmp_path (tests/runs.py)."""
-    return functools.partial(runs.lockstep, tmp_path)
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""The one way the tests run a whole lockstep mission (also the `lockstep` fixture, conftest.py)."""
+"""The one way the tests run a whole lockstep mission: `from runs import lockstep`."""
 from pathlib import Path
 
 from missionbot.config.mission import load_mission
